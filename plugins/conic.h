@@ -1,0 +1,179 @@
+/*
+ * raycga/plugins/conic.h -- the conic transform C_alpha, in closed form, for
+ * every raycga Mitsuba plugin (the `paraboloid` shape and the `catadioptric`
+ * sensor call these routines; nothing else intersects a conic mirror).
+ *
+ * Reference: R. Wareham, J. Cameron, J. Lasenby, "Applications of Conformal
+ * Geometric Algebra in Computer Vision and Graphics", section 4.  The Python
+ * reference of the same mathematics, written in the algebra itself, is
+ * `raycga/cga/conic.py`; the plugin tests compare the two.
+ *
+ * Frames.  "Unit space" is the paper's frame with the paper's e1 as local +z:
+ * the focus is at the origin, the axis is +z, and the conic of eccentricity
+ * alpha is the image of the unit sphere under C_alpha.  A mirror with
+ * semi-latus rectum l is unit space dilated by l (the dilation rotor D of
+ * section 1.2), then moved by the rigid motion of `to_world`.
+ *
+ * The conic transform (section 4):
+ *
+ *     C_alpha(X) = beta [ X + (alpha/2) (X . e1) ^ nbar ],   C_alpha(X) . n = -1
+ *
+ * For a conformal point X = F(x) (eq. 5, lambda = 1) one has X . e1 = x_z, so
+ * C_alpha(F(x)) = beta [ x^2 n/2 + x - (1 - alpha x_z) nbar/2 ] with
+ * beta = 1/(1 - alpha x_z), and F^-1 (eq. 6) of it is the spatial point
+ *
+ *     c_alpha(x)      = x / (1 - alpha x_z)          (sphere  -> conic)
+ *     c_alpha^-1(p)   = p / (1 + alpha p_z)          (conic   -> sphere)
+ *
+ * a projective map that keeps every direction from the origin (section 4.1,
+ * "directions of points from the origin are preserved") and maps lines to
+ * lines and planes to planes (C_alpha is an outermorphism that keeps n).  On
+ * the unit sphere x = (sin t cos f, sin t sin f, cos t) it gives the polar
+ * equation of the conic about its focus, r(t) = 1 / (1 - alpha cos t).
+ *
+ * Lines (section 4.2).  A ray o + t d has the Pluecker coordinates
+ * (direction d, moment o x d); these are the coefficients of the dual line of
+ * section 5, L* = m I3 + ((a ^ m) I3) n.  In homogeneous coordinates the
+ * point o + t d is (o + t d, 1) and c_alpha^-1 sends it to
+ * (o + t d, 1 + alpha (o_z + t d_z)), so the image of the ray under
+ * C_alpha^-1 is the line through the homogeneous points (o, k) and
+ * (d, alpha d_z), k = 1 + alpha o_z.  Its Pluecker coordinates are
+ *
+ *     D = k d - alpha d_z o,        M = o x d,
+ *
+ * finite for every ray: no division by k (k = 0 on the directrix plane) and no
+ * vanishing leading coefficient for rays parallel to the axis (the failure of
+ * the implicit-quadric quadratic at alpha = 1).  The meet with the unit sphere
+ * Sigma (A' ^ B' = Sigma v C_alpha^-1(L)) is then the pair of points
+ *
+ *     y_pm = (D x M)/|D|^2  pm  sqrt(1 - |M|^2/|D|^2) D/|D|,
+ *
+ * and A = c_alpha(A'), B = c_alpha(B') are the hits on the conic.
+ *
+ * Tangent planes and reflection (section 4.3).  The tangent plane of the unit
+ * sphere at y, {x : x . y = 1}, is mapped by C_alpha to the plane
+ * {p : p . (y - alpha e_z) = 1}: the conic's normal at c_alpha(y) is
+ * y - alpha e_z (outward, away from the focus).  Reflecting the ray in that
+ * plane (L' = Phi L Phi) reflects its direction d -> d - 2 (d . n) n.
+ */
+#pragma once
+
+#include <drjit/array.h>
+#include <drjit/math.h>
+
+namespace raycga {
+
+namespace dr = drjit;
+
+/// Cosine range [cos theta_max, cos theta_min] of the mirror patch, the polar
+/// angle theta being measured from +z at the focus (unit space).
+template <typename Value> struct ConicPatch {
+    Value alpha;      ///< eccentricity
+    Value cos_min;    ///< cos(theta_max)
+    Value cos_max;    ///< cos(theta_min)
+};
+
+/// A small intersection record (the full surface interaction is built from it).
+template <typename Value, typename Vector3> struct ConicHit {
+    dr::mask_t<Value> valid;
+    Value t;          ///< ray parameter of the hit (same in unit and world space)
+    Value root;       ///< +1 or -1: which of the two sphere points was hit
+    Vector3 y;        ///< the hit's preimage on the unit sphere
+};
+
+/// c_alpha: unit sphere (or any point) -> conic, p = y / (1 - alpha y_z).
+template <typename Value, typename Vector3>
+Vector3 sphere_to_conic(const Vector3 &y, const Value &alpha) {
+    return y * dr::rcp(dr::fnmadd(alpha, y.z(), Value(1)));
+}
+
+/// Outward unit normal of the conic at c_alpha(y), from the mapped tangent plane.
+template <typename Value, typename Vector3>
+Vector3 conic_normal(const Vector3 &y, const Value &alpha) {
+    Vector3 n(y.x(), y.y(), y.z() - alpha);
+    return n * dr::rsqrt(dr::squared_norm(n));
+}
+
+/// Reflection of a direction in the plane with unit normal n (L' = Phi L Phi).
+template <typename Vector3> Vector3 reflect(const Vector3 &d, const Vector3 &n) {
+    return dr::fnmadd(n, 2.f * dr::dot(d, n), d);
+}
+
+/// Ray parameter of the point p on the ray o + t d.
+template <typename Vector3>
+dr::value_t<Vector3> ray_param(const Vector3 &o, const Vector3 &d, const Vector3 &p) {
+    return dr::dot(p - o, d) * dr::rcp(dr::squared_norm(d));
+}
+
+/**
+ * The two meets of C_alpha^-1(ray) with the unit sphere, in unit space.
+ * Returns (exists, y_plus, y_minus).  Exact for every ray, parallel to the axis
+ * or not; the only rays with no representation (D = 0) are rays of zero
+ * direction and rays through the focus's antipode at infinity, which miss.
+ */
+template <typename Value, typename Vector3>
+std::tuple<dr::mask_t<Value>, Vector3, Vector3>
+sphere_meets(const Vector3 &o, const Vector3 &d, const Value &alpha) {
+    Value k = dr::fmadd(alpha, o.z(), Value(1));
+    Vector3 D = dr::fnmadd(o, alpha * d.z(), k * d);   // k d - alpha d_z o
+    Vector3 M = dr::cross(o, d);                        // o x d (kept by C_alpha)
+    Value D2 = dr::squared_norm(D), inv_D2 = dr::rcp(D2);
+    Value h2 = dr::fnmadd(dr::squared_norm(M), inv_D2, Value(1));
+    dr::mask_t<Value> exists = (D2 > Value(0)) && (h2 >= Value(0));
+    Vector3 c = dr::cross(D, M) * inv_D2;              // closest point to the centre
+    Vector3 w = D * dr::sqrt(dr::maximum(h2, Value(0)) * inv_D2);
+    return { exists, c + w, c - w };
+}
+
+/**
+ * First hit of the ray o + t d, t in (0, maxt], with the conic patch, in unit
+ * space (section 4.2).  Both sphere points are mapped back and the nearest
+ * valid one is taken: the projective map does not keep the order along the ray.
+ */
+template <typename Value, typename Vector3>
+ConicHit<Value, Vector3> intersect_conic(const Vector3 &o, const Vector3 &d,
+                                         const ConicPatch<Value> &patch,
+                                         const Value &maxt,
+                                         dr::mask_t<Value> active) {
+    using Mask = dr::mask_t<Value>;
+    auto [exists, y_p, y_m] = sphere_meets(o, d, patch.alpha);
+    active &= exists;
+
+    auto accept = [&](const Vector3 &y, Value &t) {
+        // The patch bound, a cone about the axis, is the same in unit-sphere
+        // space (directions are kept); 1 - alpha y_z > 0 keeps the sheet that
+        // surrounds the focus (only the hyperbola has another one).
+        Mask in_patch = (y.z() >= patch.cos_min) && (y.z() <= patch.cos_max) &&
+                        (dr::fnmadd(patch.alpha, y.z(), Value(1)) > Value(0));
+        t = ray_param(o, d, sphere_to_conic(y, patch.alpha));
+        return in_patch && (t > Value(0)) && (t <= maxt) && dr::isfinite(t);
+    };
+    Value t_p, t_m;
+    Mask ok_p = active && accept(y_p, t_p),
+         ok_m = active && accept(y_m, t_m);
+    Mask take_m = ok_m && (!ok_p || (t_m < t_p));
+
+    ConicHit<Value, Vector3> hit;
+    hit.valid = ok_p || ok_m;
+    hit.t     = dr::select(hit.valid, dr::select(take_m, t_m, t_p), dr::Infinity<Value>);
+    hit.root  = dr::select(take_m, Value(-1), Value(1));
+    hit.y     = dr::select(take_m, y_m, y_p);
+    return hit;
+}
+
+/// The sphere point of a known root (used to rebuild a hit found earlier).
+template <typename Value, typename Vector3>
+Vector3 sphere_point(const Vector3 &o, const Vector3 &d, const Value &alpha, const Value &root) {
+    auto [exists, y_p, y_m] = sphere_meets(o, d, alpha);
+    (void) exists;
+    return dr::select(root < Value(0), y_m, y_p);
+}
+
+/// Polar radius r(theta) = 1/(1 - alpha cos theta) and its theta-derivative.
+template <typename Value>
+std::pair<Value, Value> polar_radius(const Value &cos_t, const Value &sin_t, const Value &alpha) {
+    Value inv = dr::rcp(dr::fnmadd(alpha, cos_t, Value(1)));
+    return { inv, -alpha * sin_t * inv * inv };
+}
+
+} // namespace raycga

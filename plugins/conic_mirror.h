@@ -1,0 +1,232 @@
+/*
+ * raycga/plugins/conic_mirror.h -- what every raycga conic mirror needs besides
+ * the conic transform itself (conic.h): its parameters, checked, and the
+ * transforms between world space and unit space (focus at the origin, axis +z,
+ * semi-latus rectum 1).  Shared by the `paraboloid` shape and the
+ * `catadioptric` sensor, so that both read the same mirror the same way.
+ */
+#pragma once
+
+#include "conic.h"
+
+#include <mitsuba/core/properties.h>
+#include <mitsuba/core/transform.h>
+#include <mitsuba/core/bbox.h>
+#include <mitsuba/core/logger.h>
+
+#include <cmath>
+#include <string>
+
+/// Mitsuba's Throw() needs a class scope; this one names the plugin instead.
+#define RAYCGA_THROW(...)                                                      \
+    (mitsuba::detail::Throw)(mitsuba::LogLevel::Error, "raycga", __FILE__, __LINE__, \
+                           tfm::format(__VA_ARGS__))
+
+namespace raycga {
+
+/// A 4x4 affine map in double precision (world <-> unit space).
+struct Affine3d {
+    double m[3][4];
+
+    template <typename Vector3> Vector3 point(const Vector3 &p) const {
+        using Value = dr::value_t<Vector3>;
+        return Vector3(fma3(0, p) + Value(m[0][3]), fma3(1, p) + Value(m[1][3]),
+                       fma3(2, p) + Value(m[2][3]));
+    }
+    template <typename Vector3> Vector3 vector(const Vector3 &v) const {
+        return Vector3(fma3(0, v), fma3(1, v), fma3(2, v));
+    }
+    template <typename Vector3> dr::value_t<Vector3> fma3(int r, const Vector3 &v) const {
+        using Value = dr::value_t<Vector3>;
+        return dr::fmadd(Value(m[r][0]), v.x(),
+                         dr::fmadd(Value(m[r][1]), v.y(), Value(m[r][2]) * v.z()));
+    }
+};
+
+/// Geometry of a conic mirror patch, as read from a plugin's properties.
+struct ConicMirror {
+    double alpha = 1.0;            ///< eccentricity
+    double ell = 1.0;              ///< semi-latus rectum (object units)
+    double theta_min = 0.0;        ///< radians
+    double theta_max = 0.0;        ///< radians
+    double scale = 1.0;            ///< uniform scale of to_world
+    Affine3d unit_to_world{}, world_to_unit{};
+    /// float copies of the parameters, exposed read-only by traverse()
+    float param_alpha = 1.f, param_ell = 1.f, param_theta_min = 0.f, param_theta_max = 0.f;
+
+    /// Exposes the mirror's parameters (read-only) to mi.traverse().
+    template <typename Callback> void traverse(Callback *cb) {
+        using mitsuba::ParamFlags;
+        auto ro = ParamFlags::NonDifferentiable | ParamFlags::ReadOnly;
+        cb->put("eccentricity", param_alpha, ro);
+        cb->put("semi_latus_rectum", param_ell, ro);
+        cb->put("theta_min", param_theta_min, ro);
+        cb->put("theta_max", param_theta_max, ro);
+    }
+
+    double cos_min() const { return std::cos(theta_max); }
+    double cos_max() const { return std::cos(theta_min); }
+
+    /// Polar angle below which the conic has no point of the focus's sheet.
+    static double theta_limit(double alpha) {
+        return alpha >= 1.0 ? std::acos(1.0 / alpha) : 0.0;
+    }
+
+    /**
+     * Reads `semi_latus_rectum`, `theta_min`, `theta_max` (degrees).  `alpha` is
+     * given by the plugin.  Throws with the parameter's name on bad values.
+     */
+    template <typename Props>
+    void read(const std::string &plugin, const Props &props, double alpha_,
+              double theta_min_default_deg, double theta_max_default_deg) {
+        alpha = alpha_;
+        if (!(std::isfinite(alpha) && alpha >= 0.0))
+            RAYCGA_THROW("%s: 'eccentricity' must be a finite number >= 0 (got %f)",
+                           plugin, alpha);
+        ell = props.template get<double>("semi_latus_rectum", 1.0);
+        if (!(std::isfinite(ell) && ell > 0.0))
+            RAYCGA_THROW("%s: 'semi_latus_rectum' must be a finite number > 0 (got %f)",
+                           plugin, ell);
+        double tmin = props.template get<double>("theta_min", theta_min_default_deg),
+               tmax = props.template get<double>("theta_max", theta_max_default_deg);
+        double limit = theta_limit(alpha) * 180.0 / M_PI;
+        if (!(std::isfinite(tmin) && std::isfinite(tmax) && tmin > limit && tmin < tmax &&
+              tmax <= 180.0))
+            RAYCGA_THROW("%s: need %g < theta_min < theta_max <= 180 degrees for "
+                           "eccentricity %g (got theta_min = %g, theta_max = %g); theta is the "
+                           "polar angle seen from the focus, measured from the axis (+z)",
+                           plugin, limit, alpha, tmin, tmax);
+        theta_min = tmin * M_PI / 180.0;
+        theta_max = tmax * M_PI / 180.0;
+        param_alpha = (float) alpha;
+        param_ell = (float) ell;
+        param_theta_min = (float) tmin;
+        param_theta_max = (float) tmax;
+    }
+
+    /// Sets the transforms from a to_world matrix (rigid motion and uniform scale).
+    template <typename Matrix4>
+    void set_to_world(const std::string &plugin, const Matrix4 &M) {
+        double a[3][3];
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j)
+                a[i][j] = (double) M(i, j);
+        // Columns must be orthogonal with one common positive length.
+        double g[3][3];
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j)
+                g[i][j] = a[0][i] * a[0][j] + a[1][i] * a[1][j] + a[2][i] * a[2][j];
+        double s2 = (g[0][0] + g[1][1] + g[2][2]) / 3.0;
+        double det = a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) -
+                     a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
+                     a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
+        bool ok = std::isfinite(s2) && s2 > 0.0 && det > 0.0 &&
+                  (double) M(3, 0) == 0.0 && (double) M(3, 1) == 0.0 &&
+                  (double) M(3, 2) == 0.0;
+        for (int i = 0; ok && i < 3; ++i)
+            for (int j = 0; j < 3; ++j)
+                if (std::abs(g[i][j] - (i == j ? s2 : 0.0)) > 1e-5 * s2)
+                    ok = false;
+        if (!ok)
+            RAYCGA_THROW("%s: 'to_world' must be a rigid motion with a uniform positive "
+                           "scale (no shear, no non-uniform or negative scale, no projection)",
+                           plugin);
+        scale = std::sqrt(s2);
+        double f = scale * ell;   // unit space -> world: rotate, scale by scale*ell, translate
+        for (int i = 0; i < 3; ++i) {
+            for (int j = 0; j < 3; ++j) {
+                unit_to_world.m[i][j] = a[i][j] * ell;
+                // inverse of (scale R) * ell is R^T / (scale * ell)
+                world_to_unit.m[i][j] = a[j][i] / (scale * f);
+            }
+            unit_to_world.m[i][3] = (double) M(i, 3);
+        }
+        for (int i = 0; i < 3; ++i)
+            world_to_unit.m[i][3] = -(world_to_unit.m[i][0] * (double) M(0, 3) +
+                                      world_to_unit.m[i][1] * (double) M(1, 3) +
+                                      world_to_unit.m[i][2] * (double) M(2, 3));
+    }
+
+    /// Radius of the rim circle of largest radius, and z range, in unit space.
+    void unit_extent(double &rho_max, double &z_min, double &z_max) const {
+        auto rho = [&](double t) { return std::sin(t) / (1.0 - alpha * std::cos(t)); };
+        auto z = [&](double t) { return std::cos(t) / (1.0 - alpha * std::cos(t)); };
+        rho_max = std::max(rho(theta_min), rho(theta_max));
+        // rho(theta) is stationary where cos(theta) = alpha (ellipse and sphere only)
+        if (alpha < 1.0) {
+            double ts = std::acos(alpha);
+            if (ts > theta_min && ts < theta_max)
+                rho_max = std::max(rho_max, rho(ts));
+        }
+        // z(theta) is monotonic in cos(theta)
+        z_min = z(theta_max);
+        z_max = z(theta_min);
+    }
+
+    /// World-space bounding box of the patch.
+    template <typename BBox> BBox world_bbox() const {
+        double r, z0, z1;
+        unit_extent(r, z0, z1);
+        BBox box;
+        for (int c = 0; c < 8; ++c) {
+            double p[3] = { (c & 1) ? r : -r, (c & 2) ? r : -r, (c & 4) ? z1 : z0 };
+            using P = typename BBox::Point;
+            P q;
+            for (int i = 0; i < 3; ++i)
+                q[i] = (dr::value_t<P>) (unit_to_world.m[i][0] * p[0] + unit_to_world.m[i][1] * p[1] +
+                                         unit_to_world.m[i][2] * p[2] + unit_to_world.m[i][3]);
+            box.expand(q);
+        }
+        // Pad by a few ulps of the box's size so that float rounding cannot cut the rim.
+        auto ext = box.extents();
+        double pad = 1e-6 * (double) dr::max(ext) + 1e-30;
+        box.min -= (dr::value_t<typename BBox::Point>) pad;
+        box.max += (dr::value_t<typename BBox::Point>) pad;
+        return box;
+    }
+
+    /**
+     * Area of the patch in world units: 2 pi int r sin(t) sqrt(r^2 + r'^2) dt
+     * (surface of revolution, polar form about the focus), by 32-point
+     * Gauss-Legendre quadrature on each of 8 panels in theta.
+     */
+    double surface_area() const {
+        // Gauss-Legendre nodes and weights by Newton's method on P_n.
+        const int n = 32;
+        double x[n], w[n];
+        for (int i = 0; i < n; ++i) {
+            double z = std::cos(M_PI * (i + 0.75) / (n + 0.5)), dp = 1.0;
+            for (int it = 0; it < 100; ++it) {
+                double p0 = 1.0, p1 = 0.0;
+                for (int j = 1; j <= n; ++j) {
+                    double p2 = p1;
+                    p1 = p0;
+                    p0 = ((2.0 * j - 1.0) * z * p1 - (j - 1.0) * p2) / j;
+                }
+                dp = n * (z * p0 - p1) / (z * z - 1.0);
+                double dz = p0 / dp;
+                z -= dz;
+                if (std::abs(dz) < 1e-16)
+                    break;
+            }
+            x[i] = z;
+            w[i] = 2.0 / ((1.0 - z * z) * dp * dp);
+        }
+        auto f = [&](double t) {
+            double c = std::cos(t), s = std::sin(t), q = 1.0 / (1.0 - alpha * c);
+            double r = q, dr_ = -alpha * s * q * q;
+            return r * s * std::sqrt(r * r + dr_ * dr_);
+        };
+        const int panels = 8;
+        double h = (theta_max - theta_min) / panels, sum = 0.0;
+        for (int p = 0; p < panels; ++p) {
+            double mid = theta_min + (p + 0.5) * h, half = 0.5 * h;
+            for (int i = 0; i < n; ++i)
+                sum += w[i] * half * f(mid + half * x[i]);
+        }
+        double L = scale * ell;
+        return 2.0 * M_PI * sum * L * L;
+    }
+};
+
+} // namespace raycga

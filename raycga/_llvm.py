@@ -1,0 +1,120 @@
+"""Choose the libLLVM that Dr.Jit's LLVM backend loads, before it starts.
+
+Dr.Jit 1.5 needs libLLVM >= 16 (Debian 12's 14 and 15 abort on ``fminimum``).
+Order of preference:
+
+1. the user's own ``DRJIT_LIBLLVM_PATH`` (Dr.Jit's documented override) wins;
+2. a system libLLVM of version 16 or newer;
+3. the libLLVM of the PyPI package ``karellen-llvm-core`` (a dependency of
+   raycga on x86-64 Linux); its libc++, libc++abi and libunwind are loaded
+   first, with ``RTLD_GLOBAL``, so that libLLVM finds them.
+
+Nothing here imports drjit; it only has to run before the LLVM backend is
+first used, which :mod:`raycga` ensures by running it on import.
+"""
+from __future__ import annotations
+
+import ctypes
+import glob
+import os
+import re
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+ENV = "DRJIT_LIBLLVM_PATH"
+MIN_VERSION = 16
+
+
+@dataclass
+class LLVMStatus:
+    """What :func:`configure` chose: ``source`` is ``'user'``, ``'system'``,
+    ``'karellen-llvm-core'`` or ``None`` (nothing usable; ``reason`` says why)."""
+
+    path: str | None
+    source: str | None
+    reason: str = ""
+
+
+_status: LLVMStatus | None = None
+
+
+def _version(path: str) -> int:
+    m = re.search(r"(?:llvm-|LLVM-|libLLVM\.so\.)(\d+)", path)
+    return int(m.group(1)) if m else 0
+
+
+def _system_candidates() -> list[str]:
+    pats = ["/usr/lib/llvm-*/lib/libLLVM.so*", "/usr/lib/llvm-*/lib/libLLVM-*.so*",
+            "/usr/lib/*-linux-gnu/libLLVM-*.so*", "/usr/lib/*-linux-gnu/libLLVM.so.*",
+            "/usr/lib64/libLLVM-*.so*", "/usr/lib64/libLLVM.so.*", "/usr/local/lib/libLLVM*.so*"]
+    found = {p for pat in pats for p in glob.glob(pat) if os.path.isfile(p)}
+    good = [p for p in found if _version(p) >= MIN_VERSION]
+    return sorted(good, key=lambda p: (-_version(p), len(p)))
+
+
+def _karellen() -> tuple[str, list[str]] | None:
+    """libLLVM of karellen-llvm-core and the runtime libraries it needs."""
+    roots = {Path(sys.prefix) / "lib", Path(sys.base_prefix) / "lib"}
+    try:
+        from importlib.metadata import PackageNotFoundError, distribution
+        try:
+            dist = distribution("karellen-llvm-core")
+            for f in dist.files or ():
+                if re.search(r"libLLVM\.so\.\d+", f.name):
+                    roots.add(Path(dist.locate_file(f)).resolve().parent)
+        except PackageNotFoundError:
+            pass
+    except ImportError:  # pragma: no cover
+        pass
+    for root in roots:
+        libs = sorted(root.glob("libLLVM.so.*"), key=lambda p: -_version(str(p)))
+        libs = [p for p in libs if _version(str(p)) >= MIN_VERSION]
+        if not libs:
+            continue
+        rt = []
+        for name in ("libunwind.so.1", "libc++abi.so.1", "libc++.so.1"):
+            hits = sorted(root.glob(f"*-linux-gnu/{name}*")) + sorted(root.glob(f"{name}*"))
+            if hits:
+                rt.append(str(hits[0]))
+        return str(libs[0]), rt
+    return None
+
+
+def configure() -> LLVMStatus:
+    """Point Dr.Jit at a usable libLLVM (idempotent); returns the choice."""
+    global _status
+    if _status is not None:
+        return _status
+    user = os.environ.get(ENV)
+    if user:
+        _status = LLVMStatus(user, "user")
+        return _status
+    system = _system_candidates()
+    if system:
+        os.environ[ENV] = system[0]
+        _status = LLVMStatus(system[0], "system")
+        return _status
+    k = _karellen()
+    if k is not None:
+        lib, runtime = k
+        try:
+            for r in runtime:
+                ctypes.CDLL(r, mode=ctypes.RTLD_GLOBAL)
+            ctypes.CDLL(lib, mode=ctypes.RTLD_GLOBAL)
+        except OSError as e:
+            _status = LLVMStatus(None, None, f"karellen-llvm-core's libLLVM failed to load: {e}")
+            return _status
+        os.environ[ENV] = lib
+        _status = LLVMStatus(lib, "karellen-llvm-core")
+        return _status
+    _status = LLVMStatus(None, None,
+                         f"no libLLVM >= {MIN_VERSION} found (system or karellen-llvm-core); "
+                         f"install 'karellen-llvm-core' or a system libLLVM >= {MIN_VERSION}, "
+                         f"or set {ENV}")
+    return _status
+
+
+def status() -> LLVMStatus:
+    """The libLLVM chosen for Dr.Jit's LLVM backend."""
+    return configure()

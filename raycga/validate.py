@@ -1,0 +1,597 @@
+"""Validate line images (circles of eq. 16) in rendered para-catadioptric images.
+
+For every scene line (segment ``p0 - p1`` rendered as a thin emissive
+cylinder of radius ``radius``) the validator
+
+1. predicts the analytic image circle and its visible arc with
+   :meth:`ParaCatadioptricCamera.line_image` -- used **only** to gate and
+   associate pixels with lines (a band of the predicted width plus a margin),
+   to drop arc portions near other lines' images (crossings), near the
+   segment's ends, the mirror rim and the image border;
+2. detects the line's emissive band in the gate from the image alone
+   (Otsu threshold, :func:`skimage.filters.threshold_otsu`, dilated by
+   :func:`skimage.morphology.binary_dilation`) and checks that it covers the
+   predicted arc;
+3. locates the curve with sub-pixel precision: the gated pixels are mapped to
+   directions on the unit sphere (inverse stereographic map of the camera) and,
+   in short bins along the arc, the intensity- and solid-angle-weighted
+   centroid of the angular offset across the band is computed.  On the sphere
+   the band of a cylinder is exactly symmetric about the line's great circle
+   (``|u.n| <= rho |u x m| / |M|`` is even in the offset), so this centroid
+   has no band-asymmetry bias, unlike an image-plane centroid, which is
+   biased by the varying conformal scale of the stereographic map (band
+   asymmetry, ~ h^2 grad(log scale)/2) and by the circle's curvature
+   (~ h^2 / 3R) -- both of order 0.01 px for 2-px wide bands;
+4. maps the centroids back to pixels (the detected curve points), fits a
+   circle to them in the image (:class:`skimage.measure.CircleModel` followed
+   by a geometric least-squares refinement) and compares it with the analytic
+   circle.
+
+The result per line is a :class:`LineResult`; :func:`format_table` and
+:func:`results_to_dict` / :func:`results_to_json` serialise them.
+
+Examples
+--------
+>>> import numpy as np
+>>> from raycga.catadioptric import ParaCatadioptricCamera
+>>> from raycga.reference import render_reference
+>>> cam = ParaCatadioptricCamera.centered(1.0, 25.0, 175.0, (160, 160))
+>>> lines = [([-4.0, 0.6, -1.0], [4.0, 0.6, -1.0], 0.04)]
+>>> img = render_reference(cam, [l + (1.0,) for l in lines], spp=8)
+>>> res = validate_line_images(img, cam, lines)
+>>> res[0].status, res[0].n_points > 50
+('pass', True)
+>>> abs(res[0].mean_signed_distance) < 0.01
+True
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares
+from skimage.filters import threshold_otsu
+from skimage.measure import CircleModel
+from skimage.morphology import dilation, disk
+
+from raycga.catadioptric import (ParaCatadioptricCamera, direction_to_stereo,
+                                 stereo_to_direction)
+
+__all__ = [
+    "Tolerances",
+    "LineResult",
+    "validate_line_images",
+    "format_table",
+    "results_to_dict",
+    "results_to_json",
+]
+
+
+@dataclass
+class Tolerances:
+    """Pass/fail tolerances in pixels.
+
+    Attributes
+    ----------
+    centre_px : float
+        Maximum ``|fitted centre - analytic centre|``.
+    radius_px : float
+        Maximum ``|fitted radius - analytic radius|``.
+    mean_signed_px : float
+        Maximum ``|mean signed distance|`` of the detected curve points from
+        the analytic circle.
+    """
+
+    centre_px: float = 0.05
+    radius_px: float = 0.05
+    mean_signed_px: float = 0.015
+
+
+@dataclass
+class LineResult:
+    """Validation result for one line.
+
+    ``status`` is ``'pass'``, ``'fail'`` or ``'skipped'`` (with ``reason``).
+    Errors are *fitted minus analytic*; the signed distance of a detected
+    point is ``|q - c| - r`` with respect to the analytic circle (positive =
+    outside).  ``rms`` is the RMS of those signed distances, ``fit_rms`` the
+    RMS about the fitted circle.  ``n_points`` is the number of detected
+    curve points (arc bins), ``n_pixels`` the number of pixels used,
+    ``coverage`` the fraction of usable arc bins where the band was detected,
+    ``arc_deg`` the angle of the image circle covered by the points.
+    """
+
+    index: int
+    status: str
+    reason: str = ""
+    analytic_cx: float = math.nan
+    analytic_cy: float = math.nan
+    analytic_r: float = math.nan
+    fit_cx: float = math.nan
+    fit_cy: float = math.nan
+    fit_r: float = math.nan
+    dx: float = math.nan
+    dy: float = math.nan
+    centre_error: float = math.nan
+    radius_error: float = math.nan
+    mean_signed_distance: float = math.nan
+    rms: float = math.nan
+    fit_rms: float = math.nan
+    n_points: int = 0
+    n_pixels: int = 0
+    coverage: float = math.nan
+    arc_deg: float = math.nan
+    band_halfwidth_px: float = math.nan
+    points_fit_cx: float = math.nan
+    points_fit_cy: float = math.nan
+    points_fit_r: float = math.nan
+    points: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def passed(self):
+        """True if ``status == 'pass'``."""
+        return self.status == "pass"
+
+
+# ----------------------------------------------------------------------------
+# helpers
+# ----------------------------------------------------------------------------
+
+def _to_gray(image):
+    img = np.asarray(image, dtype=np.float64)
+    if img.ndim == 3:
+        img = img[..., :3].mean(axis=-1)
+    if img.ndim != 2:
+        raise ValueError("image must be (H, W) or (H, W, C)")
+    return np.nan_to_num(img, nan=0.0, posinf=0.0, neginf=0.0)
+
+
+def _norm_line(l):
+    if isinstance(l, dict):
+        return (np.asarray(l["p0"], float), np.asarray(l["p1"], float), float(l["radius"]))
+    return (np.asarray(l[0], float), np.asarray(l[1], float), float(l[2]))
+
+
+class _Geom:
+    """Per-line analytic geometry used for gating (never as the answer)."""
+
+    def __init__(self, cam, li, radius_world):
+        self.cam = cam
+        self.li = li
+        a, b = li.p0_local, li.p1_local
+        m = b - a
+        self.mhat = m / np.linalg.norm(m)
+        self.dline = np.linalg.norm(np.cross(a, self.mhat))     # focus-line distance
+        self.rho = radius_world * cam._local_scale
+        self.n, self.ea, self.eb = li.n, li.e_a, li.e_b
+
+    def coords(self, U):
+        """(psi, delta) of unit directions U in the analytic frame."""
+        psi = np.arctan2(U @ self.eb, U @ self.ea)
+        delta = np.arcsin(np.clip(U @ self.n, -1.0, 1.0))
+        return psi, delta
+
+    def half_width(self, psi):
+        """Angular half-width of the band at arc parameter psi."""
+        g = self.li.directions(psi)
+        D = self.dline / np.linalg.norm(np.cross(g, self.mhat), axis=-1)
+        return np.arcsin(np.clip(self.rho / D, 0.0, 1.0))
+
+    def lam(self, psi, delta=None):
+        """Conformal scale (px / rad) at (psi, delta): scale * ell / (1 - u_z)."""
+        psi = np.asarray(psi, dtype=np.float64)
+        delta = np.zeros_like(psi) if delta is None else np.asarray(delta, dtype=np.float64)
+        u = np.cos(delta)[..., None] * self.li.directions(psi) + np.sin(delta)[..., None] * self.n
+        return self.cam.scale_px * self.cam.ell / (1.0 - u[..., 2])
+
+    def pixel(self, psi, delta):
+        u = (np.cos(delta)[..., None] * self.li.directions(psi)
+             + np.sin(delta)[..., None] * self.n)
+        return self.cam.local_to_pixel(direction_to_stereo(u, self.cam.ell)), u
+
+
+def _box2_cdf(s, a, b):
+    """CDF at ``s`` of ``X + Y``, ``X ~ U(-a/2, a/2)``, ``Y ~ U(-b/2, b/2)`` (trapezoid)."""
+    a, b = np.maximum(a, b), np.maximum(np.minimum(a, b), 1e-12)
+    h = 0.5 * (a + b)
+    k = 0.5 * (a - b)
+    out = np.where(s <= -h, 0.0, np.where(s >= h, 1.0, 0.0))
+    rise = (s > -h) & (s < -k)
+    flat = (s >= -k) & (s <= k)
+    fall = (s > k) & (s < h)
+    out = np.where(rise, (s + h) ** 2 / (2 * a * b), out)
+    out = np.where(flat, (s + 0.5 * a) / a, out)
+    out = np.where(fall, 1.0 - (h - s) ** 2 / (2 * a * b), out)
+    return out
+
+
+def _fit_small_circle(U, w, n_ref):
+    """Weighted fit of the plane ``u . n = d`` to unit vectors (small circle).
+
+    Minimises ``sum w (u . n - d)**2`` over unit ``n`` and ``d``: ``n`` is
+    the eigenvector of the smallest eigenvalue of the weighted scatter matrix.
+    """
+    sw = w.sum()
+    if not np.isfinite(sw) or sw <= 0:
+        return None
+    ubar = (w[:, None] * U).sum(axis=0) / sw
+    X = U - ubar
+    C = (w[:, None] * X).T @ X
+    evals, evecs = np.linalg.eigh(C)
+    n = evecs[:, 0]
+    if n @ n_ref < 0:
+        n = -n
+    return n, float(n @ ubar)
+
+
+def _small_circle_to_image(n, d, ell):
+    """Stereographic image (local plane) of the small circle ``u . n = d``.
+
+    Returns ``(centre (2,), radius)``; for ``d = 0`` this is eq. (16).
+    """
+    den = n[2] - d
+    c = -ell * n[:2] / den
+    r2 = c @ c + ell ** 2 * (n[2] + d) / den
+    return c, float(np.sqrt(max(r2, 0.0)))
+
+
+def _fit_circle(pts):
+    """CircleModel (algebraic) start + geometric least squares refinement."""
+    model = CircleModel.from_estimate(pts)
+    if not model:
+        return None
+    c0 = np.r_[np.asarray(model.center, float), float(model.radius)]
+
+    def res(p):
+        return np.hypot(pts[:, 0] - p[0], pts[:, 1] - p[1]) - p[2]
+
+    sol = least_squares(res, c0, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    return sol.x
+
+
+# ----------------------------------------------------------------------------
+# main entry point
+# ----------------------------------------------------------------------------
+
+def validate_line_images(image, camera: ParaCatadioptricCamera, lines, *,
+                         max_radius_px=400.0, tolerances: Tolerances | None = None,
+                         gate_margin_px=2.0, crossing_margin_px=1.5, bin_px=2.0,
+                         end_trim_px=None, min_points=12, min_coverage=0.8,
+                         keep_points=False):
+    """Detect and validate the circle image of every line.
+
+    Parameters
+    ----------
+    image : array_like, shape (H, W) or (H, W, C)
+        Linear radiance (e.g. read from an EXR); channels are averaged.
+    camera : ParaCatadioptricCamera
+    lines : sequence of (p0, p1, radius) or dicts with those keys
+        World-space segments and cylinder radii (extra entries ignored).
+    max_radius_px : float
+        Lines whose analytic circle is larger are skipped (nearly straight
+        images constrain centre/radius poorly).
+    tolerances : Tolerances, optional
+        Defaults: centre and radius 0.05 px, mean signed distance 0.015 px.
+    gate_margin_px : float
+        Gate half-width beyond the predicted band edge.
+    crossing_margin_px : float
+        Extra margin around *other* lines' gates; arc bins touching them are
+        dropped (crossings, near-overlaps).
+    bin_px : float
+        Arc length of a bin (one detected curve point per bin), pixels.
+    end_trim_px : float, optional
+        Arc trimmed at the segment ends (default ``3 * band width + gate
+        margin + bin``), to avoid the cylinder ends.
+    min_points : int
+        Minimum number of curve points for a verdict.
+    min_coverage : float
+        Minimum fraction of usable arc bins where the band is detected.
+    keep_points : bool
+        Store the detected curve points (pixels) in ``LineResult.points``.
+
+    Returns
+    -------
+    list of LineResult
+        One per input line, in order.
+    """
+    tol = tolerances or Tolerances()
+    img = _to_gray(image)
+    H, W = img.shape
+    if (W, H) != tuple(camera.resolution):
+        raise ValueError(f"image size {(W, H)} != camera resolution {camera.resolution}")
+
+    # all pixel centres -> directions (flattened)
+    vv, uu = np.mgrid[0:H, 0:W]
+    PX = np.stack([uu.ravel() + 0.5, vv.ravel() + 0.5], axis=-1)
+    XY = camera.pixel_to_local(PX)
+    U = stereo_to_direction(XY, camera.ell)
+    LAM = camera.scale_px * (np.sum(XY * XY, axis=-1) + camera.ell ** 2) / (2 * camera.ell)
+    VAL = img.ravel()
+    rim_in, rim_out = camera.rim_radii_px()
+    ctr = camera.center_px()
+
+    norm = [_norm_line(l) for l in lines]
+    lis = [camera.line_image(p0, p1) for p0, p1, _ in norm]
+    geoms = [None if li.degenerate else _Geom(camera, li, r) for li, (_, _, r) in zip(lis, norm)]
+
+    # gates of all lines (pixel index arrays), used for crossings
+    lam_min = float(LAM.min())
+
+    def gate(gi, margin_px, pad_px):
+        g = geoms[gi]
+        dmax = math.asin(min(1.0, g.rho / g.dline)) + margin_px / lam_min
+        cand = np.flatnonzero(np.abs(U @ g.n) <= math.sin(min(dmax, math.pi / 2)))
+        psi, delta = g.coords(U[cand])
+        hw = g.half_width(psi)
+        lam = LAM[cand]
+        pad = (3 * hw * lam + pad_px) / lam        # generous around the segment ends
+        inside = (np.abs(delta) <= hw + margin_px / lam) & (psi >= -pad) & (psi <= g.li.psi_end + pad)
+        return cand[inside], psi[inside], delta[inside], hw[inside]
+
+    other_gates = {}
+    for j, g in enumerate(geoms):
+        if g is not None:
+            other_gates[j] = gate(j, gate_margin_px + crossing_margin_px, gate_margin_px)[0]
+
+    results = []
+    for i, ((p0, p1, rad), li, g) in enumerate(zip(norm, lis, geoms)):
+        base = dict(index=i, analytic_cx=li.cx, analytic_cy=li.cy, analytic_r=li.r)
+        if li.degenerate:
+            results.append(LineResult(status="skipped", reason=li.reason, **base))
+            continue
+        if li.r > max_radius_px:
+            results.append(LineResult(status="skipped",
+                                      reason=f"radius {li.r:.1f} px > max_radius_px {max_radius_px:g}",
+                                      **base))
+            continue
+        if not li.visible:
+            results.append(LineResult(status="skipped", reason="no visible arc", **base))
+            continue
+        idx, psi, delta, hw = gate(i, gate_margin_px, 0.0)
+        lam = LAM[idx]
+        # excluded pixels: other lines' gates
+        excl = np.zeros(idx.size, dtype=bool)
+        for j, og in other_gates.items():
+            if j != i:
+                excl |= np.isin(idx, og, assume_unique=True)
+
+        # usable arc: visible intervals, trimmed at the segment's ends
+        psi_c = np.linspace(0, li.psi_end, 512)
+        hw_c = g.half_width(psi_c)
+        lam_c = g.lam(psi_c)
+        lam_med = float(np.median(lam_c))
+        hpx_med = float(np.median(hw_c * lam_c))
+        trim_px = end_trim_px if end_trim_px is not None else 6 * hpx_med + gate_margin_px + bin_px
+        t0 = trim_px / float(lam_c[0])
+        t1 = trim_px / float(lam_c[-1])
+        dpsi = bin_px / lam_med
+        runs = []                                   # (first psi, n bins, first bin index)
+        nb_tot = 0
+        for lo, hi in li.visible:
+            lo = max(lo, t0)
+            hi = min(hi, li.psi_end - t1)
+            nb = int((hi - lo) // dpsi)
+            if nb >= 1:
+                runs.append((lo, nb, nb_tot))
+                nb_tot += nb
+        if not runs:
+            results.append(LineResult(status="skipped", reason="visible arc too short after trimming",
+                                      band_halfwidth_px=hpx_med, **base))
+            continue
+        lo_e = np.concatenate([lo + dpsi * np.arange(nb) for lo, nb, _ in runs])
+        hi_e = lo_e + dpsi
+        nbins = lo_e.size
+        # bin validity from geometry: gate cross-section inside image & mirror
+        ok_bin = np.ones(nbins, dtype=bool)
+        for ps in (lo_e, hi_e, 0.5 * (lo_e + hi_e)):
+            hwb = g.half_width(ps)
+            for sgn in (-1.0, 0.0, 1.0):
+                lam_b = g.lam(ps)
+                dl = sgn * (hwb + (gate_margin_px + 1.0) / lam_b)
+                pxb, ub = g.pixel(ps, dl)
+                rr = np.hypot(pxb[:, 0] - ctr[0], pxb[:, 1] - ctr[1])
+                ok_bin &= ((pxb[:, 0] >= 1) & (pxb[:, 0] <= W - 1) & (pxb[:, 1] >= 1)
+                           & (pxb[:, 1] <= H - 1) & camera.in_mirror_direction(ub)
+                           & (rr >= rim_in + 1.0) & (rr <= rim_out - 1.0))
+        # assign pixels to bins: centre bin + anti-aliased split between
+        # neighbouring bins (pixel footprint projected on the arc tangent)
+        bidx = np.full(idx.size, -1)
+        r_lo = np.zeros(idx.size)
+        r_nb = np.zeros(idx.size, dtype=int)
+        r_off = np.zeros(idx.size, dtype=int)
+        krel = np.zeros(idx.size, dtype=int)
+        for lo, nb, off in runs:
+            k = np.floor((psi - lo) / dpsi)
+            sel = (k >= -1) & (k <= nb)
+            bidx[sel] = off + np.clip(k[sel], 0, nb - 1).astype(int)
+            r_lo[sel], r_nb[sel], r_off[sel], krel[sel] = lo, nb, off, k[sel].astype(int)
+        inb = bidx >= 0
+        sub = np.flatnonzero(inb)
+        rv = PX[idx[sub]] - np.array([li.cx, li.cy])
+        rn = np.hypot(rv[:, 0], rv[:, 1])
+        lam_s = LAM[idx[sub]]
+        ext_a = np.abs(rv[:, 1]) / rn / lam_s       # |t_x| / lambda  (psi units)
+        ext_b = np.abs(rv[:, 0]) / rn / lam_s       # |t_y| / lambda
+        F_pix, F_bin, F_frac = [], [], []
+        for o in (-1, 0, 1):
+            kk = krel[sub] + o
+            okk = (kk >= 0) & (kk < r_nb[sub])
+            blo = r_lo[sub] + kk * dpsi - psi[sub]
+            f = (_box2_cdf(blo + dpsi, ext_a, ext_b) - _box2_cdf(blo, ext_a, ext_b))
+            okk &= f > 1e-12
+            F_pix.append(sub[okk]); F_bin.append((r_off[sub] + kk)[okk]); F_frac.append(f[okk])
+        F_pix = np.concatenate(F_pix); F_bin = np.concatenate(F_bin); F_frac = np.concatenate(F_frac)
+        bad = np.bincount(F_bin[excl[F_pix]], minlength=nbins) > 0
+        ok_bin &= ~bad
+        n_usable = int(ok_bin.sum())
+        if n_usable < min_points:
+            results.append(LineResult(status="skipped",
+                                      reason=f"only {n_usable} usable arc bins (crossings/rim/ends)",
+                                      band_halfwidth_px=hpx_med, **base))
+            continue
+        keepF = ok_bin[F_bin]
+        F_pix, F_bin, F_frac = F_pix[keepF], F_bin[keepF], F_frac[keepF]
+        use = np.zeros(idx.size, dtype=bool)
+        use[F_pix] = True
+        cbin_ok = inb & ok_bin[np.maximum(bidx, 0)]
+
+        # ---------------- detection from the image (skimage) ----------------
+        vals_all = VAL[idx]
+        vals = vals_all[cbin_ok]
+        try:
+            thr = threshold_otsu(vals)
+        except ValueError:
+            thr = np.inf
+        det_all = vals_all > thr
+        det = det_all[cbin_ok]
+        has = (np.bincount(bidx[cbin_ok][det], minlength=nbins) > 0) if np.isfinite(thr) \
+            else np.zeros(nbins, bool)
+        coverage = float(has[ok_bin].mean())
+        if coverage < min_coverage:
+            results.append(LineResult(status="fail",
+                                      reason=f"line not found (band detected in {coverage:.0%} of the arc)",
+                                      coverage=coverage, band_halfwidth_px=hpx_med, **base))
+            continue
+        # support: detected band dilated by 2 px (image crop), within the gate
+        upix = np.flatnonzero(use)
+        rows, cols = np.divmod(idx[upix], W)
+        r0, c0 = rows.min(), cols.min()
+        crop = np.zeros((rows.max() - r0 + 1, cols.max() - c0 + 1), dtype=bool)
+        dsel = det_all[upix]
+        crop[rows[dsel] - r0, cols[dsel] - c0] = True
+        crop = dilation(crop, disk(2))
+        support = np.zeros(idx.size, dtype=bool)
+        support[upix] = crop[rows - r0, cols - c0]
+        nb_bg = use & ~support
+        bg = float(np.median(vals_all[nb_bg])) if np.count_nonzero(nb_bg) > 20 else 0.0
+
+        # ---------------- sub-pixel location on the sphere ----------------
+        wpix = np.where(support, (vals_all - bg) / LAM[idx] ** 2, 0.0)  # radiance x solid angle
+        wF = wpix[F_pix] * F_frac
+        sw = np.bincount(F_bin, weights=wF, minlength=nbins)
+        spsi = np.bincount(F_bin, weights=wF * psi[F_pix], minlength=nbins)
+        sdl = np.bincount(F_bin, weights=wF * delta[F_pix], minlength=nbins)
+        good = ok_bin & has & (sw > 0)
+        if np.count_nonzero(good) < min_points:
+            results.append(LineResult(status="fail", reason="too few curve points detected",
+                                      coverage=coverage, band_halfwidth_px=hpx_med, **base))
+            continue
+        mpsi = spsi[good] / sw[good]
+        mdl = sdl[good] / sw[good]
+        pts, _ = g.pixel(mpsi, mdl)
+        # circle fit: weighted small-circle (plane) fit of the band's pixels on
+        # the sphere; the stereographic image of a small circle is a circle.
+        wfit = np.bincount(F_pix, weights=F_frac * good[F_bin], minlength=idx.size) * wpix
+        fit = _fit_small_circle(U[idx], wfit, g.n)
+        if fit is None:
+            results.append(LineResult(status="fail", reason="circle fit failed",
+                                      coverage=coverage, band_halfwidth_px=hpx_med, **base))
+            continue
+        c_loc, r_loc = _small_circle_to_image(fit[0], fit[1], camera.ell)
+        c_px = camera.local_to_pixel(c_loc)
+        fit = (c_px[0], c_px[1], r_loc * camera.scale_px)
+        pfit = _fit_circle(pts)
+        fcx, fcy, fr = map(float, fit)
+        sd = np.hypot(pts[:, 0] - li.cx, pts[:, 1] - li.cy) - li.r
+        fres = np.hypot(pts[:, 0] - fcx, pts[:, 1] - fcy) - fr
+        ang = np.unwrap(np.arctan2(pts[:, 1] - li.cy, pts[:, 0] - li.cx))
+        dx, dy = fcx - li.cx, fcy - li.cy
+        de = math.hypot(dx, dy)
+        drr = fr - li.r
+        msd = float(sd.mean())
+        fails = []
+        if de > tol.centre_px:
+            fails.append(f"centre {de:.4f} > {tol.centre_px:g}")
+        if abs(drr) > tol.radius_px:
+            fails.append(f"radius {drr:+.4f} > {tol.radius_px:g}")
+        if abs(msd) > tol.mean_signed_px:
+            fails.append(f"mean signed {msd:+.4f} > {tol.mean_signed_px:g}")
+        results.append(LineResult(
+            status="fail" if fails else "pass", reason="; ".join(fails),
+            fit_cx=fcx, fit_cy=fcy, fit_r=fr, dx=dx, dy=dy, centre_error=de, radius_error=drr,
+            mean_signed_distance=msd, rms=float(np.sqrt(np.mean(sd ** 2))),
+            fit_rms=float(np.sqrt(np.mean(fres ** 2))), n_points=int(pts.shape[0]),
+            n_pixels=int(np.count_nonzero(wfit)), coverage=coverage,
+            arc_deg=float(np.degrees(ang.max() - ang.min())), band_halfwidth_px=hpx_med,
+            points_fit_cx=float(pfit[0]) if pfit is not None else math.nan,
+            points_fit_cy=float(pfit[1]) if pfit is not None else math.nan,
+            points_fit_r=float(pfit[2]) if pfit is not None else math.nan,
+            points=pts if keep_points else None, **base))
+    return results
+
+
+# ----------------------------------------------------------------------------
+# reporting
+# ----------------------------------------------------------------------------
+
+_COLS = [("index", "line", "{:d}"), ("status", "status", "{}"), ("analytic_r", "r_px", "{:.2f}"),
+         ("dx", "dx", "{:+.4f}"), ("dy", "dy", "{:+.4f}"), ("centre_error", "|dc|", "{:.4f}"),
+         ("radius_error", "dr", "{:+.4f}"), ("mean_signed_distance", "mean_sd", "{:+.4f}"),
+         ("rms", "rms", "{:.4f}"), ("n_points", "npts", "{:d}"), ("arc_deg", "arc_deg", "{:.0f}")]
+
+
+def format_table(results):
+    """Format results as a fixed-width text table.
+
+    Examples
+    --------
+    >>> print(format_table([LineResult(index=0, status="skipped", reason="demo",
+    ...                                analytic_r=500.0)]))  # doctest: +NORMALIZE_WHITESPACE
+    line  status  r_px  dx  dy  |dc|  dr  mean_sd  rms  npts  arc_deg  reason
+    0     skipped 500.00 -  -   -     -   -        -    0     -        demo
+    """
+    rows = []
+    for r in results:
+        row = []
+        for attr, _, fmt in _COLS:
+            v = getattr(r, attr)
+            if isinstance(v, float) and not math.isfinite(v):
+                row.append("-")
+            else:
+                row.append(fmt.format(v))
+        row.append(r.reason)
+        rows.append(row)
+    head = [c[1] for c in _COLS] + ["reason"]
+    widths = [max(len(head[k]), *(len(rw[k]) for rw in rows)) if rows else len(head[k])
+              for k in range(len(head))]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(head, widths)).rstrip()]
+    for rw in rows:
+        lines.append("  ".join(c.ljust(w) for c, w in zip(rw, widths)).rstrip())
+    return "\n".join(lines)
+
+
+def results_to_dict(results, tolerances: Tolerances | None = None):
+    """JSON-ready dict: ``{'tolerances': ..., 'all_passed': bool, 'lines': [...]}``.
+
+    ``all_passed`` is True when no line failed (skipped lines do not count).
+    NaNs become ``None``.
+
+    Examples
+    --------
+    >>> d = results_to_dict([LineResult(index=0, status="pass")])
+    >>> d["all_passed"], d["lines"][0]["status"], d["lines"][0]["dx"]
+    (True, 'pass', None)
+    """
+    tol = tolerances or Tolerances()
+    out = []
+    for r in results:
+        d = asdict(r)
+        pts = d.pop("points")
+        if pts is not None:
+            d["points"] = np.asarray(pts).tolist()
+        d = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+        out.append(d)
+    return {"tolerances": asdict(tol),
+            "all_passed": all(r.status != "fail" for r in results),
+            "n_pass": sum(r.status == "pass" for r in results),
+            "n_fail": sum(r.status == "fail" for r in results),
+            "n_skipped": sum(r.status == "skipped" for r in results),
+            "lines": out}
+
+
+def results_to_json(results, tolerances: Tolerances | None = None, **kw):
+    """``json.dumps(results_to_dict(...))``."""
+    return json.dumps(results_to_dict(results, tolerances), **kw)

@@ -1,0 +1,188 @@
+"""Writes the demo scenes of raycga as plain Mitsuba 3 XML (run from anywhere):
+
+    python scenes/make_scenes.py
+
+- ``lines.xml``: the straight lines (thin emissive cylinders, long compared with
+  the mirror) shared by the two rigs below, in the mirror's frame (focus at the
+  origin, axis +z, world units of the semi-latus rectum), scaled by ``$scale``.
+- ``lines_shape.xml``: the para-catadioptric rig made of Mitsuba parts: an
+  orthographic camera looking along +z at the convex side of a ``paraboloid``
+  shape with a perfect ``conductor``, under the ``path`` integrator.
+- ``lines_exact.xml``: the same rig as one ``catadioptric`` sensor (camera and
+  mirror in one; the exact path).
+- ``room.xml``: a room whose edges are emissive lines, seen by the exact rig.
+
+Every file takes ``$scale`` (the semi-latus rectum in world units, default 1),
+``$spp`` and ``$res``; the validator reads the lines back from the scene itself.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+#: Mirror: semi-latus rectum 1 (scaled by $scale), theta in [45, 180] degrees;
+#: the rim radius is cot(22.5 deg) = 2.4142, which the image width spans.
+THETA_MIN = 45.0
+RIM = 2.414213562373095
+
+# (p0, p1, radius): floor lines at z = -2 (seen below the horizon), lines at
+# z = 4 (seen up to 45 degrees above it) and slanted ones.  All image to circles
+# of radius 230-400 px at 1024 x 1024.
+LINES = [
+    ((-12.0, 2.5, -2.0), (12.0, 2.5, -2.0), 0.03),
+    ((-12.0, -3.5, -2.0), (12.0, -3.5, -2.0), 0.03),
+    ((3.0, -12.0, -2.0), (3.0, 12.0, -2.0), 0.03),
+    ((-2.2, -12.0, -2.0), (-2.2, 12.0, -2.0), 0.03),
+    ((-7.0, 10.0, -2.0), (10.0, -7.0, -2.0), 0.03),
+    ((-12.0, -1.3, -2.0), (12.0, -1.3, -2.0), 0.02),
+    ((-15.0, 6.0, 4.0), (15.0, 6.0, 4.0), 0.02),
+    ((-5.0, -15.0, 4.0), (-5.0, 15.0, 4.0), 0.02),
+    ((-9.0, -4.0, -2.5), (9.0, -4.0, 3.0), 0.025),
+    ((4.5, -9.0, -1.5), (4.5, 9.0, 2.5), 0.025),
+]
+
+
+def _v(name: str, p) -> str:
+    return f'<point name="{name}" x="{p[0]:g}" y="{p[1]:g}" z="{p[2]:g}"/>'
+
+
+def lines_xml() -> str:
+    out = ['<scene version="3.0.0">',
+           '    <!-- Straight lines: thin emissive cylinders (p0, p1, radius) in the',
+           '         mirror frame, semi-latus rectum 1, scaled by $scale. -->',
+           '    <default name="scale" value="1"/>']
+    for i, (p0, p1, r) in enumerate(LINES):
+        out += [f'    <shape type="cylinder" id="line_{i:02d}">',
+                f'        {_v("p0", p0)}',
+                f'        {_v("p1", p1)}',
+                f'        <float name="radius" value="{r:g}"/>',
+                '        <transform name="to_world"><scale value="$scale"/></transform>',
+                '        <emitter type="area"><rgb name="radiance" value="1"/></emitter>',
+                '    </shape>']
+    out.append('</scene>')
+    return "\n".join(out) + "\n"
+
+
+HEADER = '''<scene version="3.0.0">
+    <default name="scale" value="1"/>
+    <default name="spp" value="64"/>
+    <default name="res" value="1024"/>
+'''
+
+FILM = '''        <sampler type="stratified"><integer name="sample_count" value="$spp"/></sampler>
+        <film type="hdrfilm">
+            <integer name="width" value="$res"/>
+            <integer name="height" value="$res"/>
+            <rfilter type="box"/>
+        </film>'''
+
+MIRROR = f'''        <float name="semi_latus_rectum" value="1"/>
+        <float name="theta_min" value="{THETA_MIN:g}"/>
+        <float name="theta_max" value="180"/>'''
+
+
+def shape_rig() -> str:
+    half = RIM
+    return HEADER + f'''    <!-- Para-catadioptric rig of Mitsuba parts: orthographic camera along +z,
+         paraboloid mirror (focus at the origin) with a perfect conductor.  The
+         camera's rays start at z = -1 (near_clip), below the vertex z = -0.5. -->
+    <integrator type="path"><integer name="max_depth" value="3"/></integrator>
+    <sensor type="orthographic">
+        <float name="near_clip" value="9"/>
+        <float name="far_clip" value="20"/>
+        <transform name="to_world">
+            <scale x="{half:.15g}" y="{half:.15g}"/>
+            <lookat origin="0, 0, -10" target="0, 0, 0" up="0, -1, 0"/>
+            <scale value="$scale"/>
+        </transform>
+{FILM}
+    </sensor>
+    <shape type="paraboloid" id="mirror">
+{MIRROR}
+        <transform name="to_world"><scale value="$scale"/></transform>
+        <bsdf type="conductor"><string name="material" value="none"/></bsdf>
+    </shape>
+    <include filename="lines.xml"/>
+</scene>
+'''
+
+
+def exact_rig(include: str = "lines.xml", integrator: str = '<integrator type="path"><integer name="max_depth" value="3"/></integrator>') -> str:
+    return HEADER + f'''    <!-- The same rig as one sensor: camera and analytic mirror in one, the
+         reflected rays start exactly on the mirror (no ray-spawn offset). -->
+    {integrator}
+    <sensor type="catadioptric" id="camera">
+{MIRROR}
+        <transform name="to_world"><scale value="$scale"/></transform>
+{FILM}
+    </sensor>
+    <include filename="{include}"/>
+</scene>
+'''
+
+
+def room_xml() -> str:
+    """A 8 x 10 x 5 room (floor z = -2, ceiling z = 3) with emissive edges."""
+    x0, x1, y0, y1, z0, z1 = -4.0, 4.0, -5.0, 5.0, -2.0, 3.0
+    r = 0.025
+    edges = []
+    for z in (z0, z1):
+        edges += [((x0, y0, z), (x1, y0, z)), ((x0, y1, z), (x1, y1, z)),
+                  ((x0, y0, z), (x0, y1, z)), ((x1, y0, z), (x1, y1, z))]
+    for x in (x0, x1):
+        for y in (y0, y1):
+            edges.append(((x, y, z0), (x, y, z1)))
+    # a door frame in the wall y = y1 and a window in the wall x = x1
+    edges += [((-1.0, y1 - 0.05, z0), (-1.0, y1 - 0.05, 0.2)), ((1.0, y1 - 0.05, z0), (1.0, y1 - 0.05, 0.2)),
+              ((-1.0, y1 - 0.05, 0.2), (1.0, y1 - 0.05, 0.2)),
+              ((x1 - 0.05, -2.0, -0.5), (x1 - 0.05, 2.0, -0.5)), ((x1 - 0.05, -2.0, 1.5), (x1 - 0.05, 2.0, 1.5))]
+    out = ['<scene version="3.0.0">', '    <default name="scale" value="1"/>',
+           '    <!-- walls: dim diffuse, lit by a ceiling light behind the mirror -->']
+    walls = [  # (translate, rotate axis/angle, scale x, scale y)
+        ((0, 0, z0), None, (x1 - x0) / 2, (y1 - y0) / 2),
+        ((0, 0, z1), ((1, 0, 0), 180), (x1 - x0) / 2, (y1 - y0) / 2),
+        ((x0, 0, (z0 + z1) / 2), ((0, 1, 0), 90), (z1 - z0) / 2, (y1 - y0) / 2),
+        ((x1, 0, (z0 + z1) / 2), ((0, 1, 0), -90), (z1 - z0) / 2, (y1 - y0) / 2),
+        ((0, y0, (z0 + z1) / 2), ((1, 0, 0), -90), (x1 - x0) / 2, (z1 - z0) / 2),
+        ((0, y1, (z0 + z1) / 2), ((1, 0, 0), 90), (x1 - x0) / 2, (z1 - z0) / 2),
+    ]
+    for i, (t, rot, sx, sy) in enumerate(walls):
+        rot_xml = f'<rotate x="{rot[0][0]}" y="{rot[0][1]}" z="{rot[0][2]}" angle="{rot[1]}"/>' if rot else ""
+        out += [f'    <shape type="rectangle" id="wall_{i}">',
+                f'        <transform name="to_world"><scale x="{sx:g}" y="{sy:g}"/>{rot_xml}'
+                f'<translate x="{t[0]:g}" y="{t[1]:g}" z="{t[2]:g}"/><scale value="$scale"/></transform>',
+                '        <bsdf type="diffuse"><rgb name="reflectance" value="0.35, 0.3, 0.25"/></bsdf>',
+                '    </shape>']
+    out += ['    <shape type="rectangle" id="ceiling_light">',
+            f'        <transform name="to_world"><scale value="0.8"/><rotate x="1" y="0" z="0" angle="180"/>'
+            f'<translate z="{z1 - 0.01:g}"/><scale value="$scale"/></transform>',
+            '        <emitter type="area"><rgb name="radiance" value="6"/></emitter>',
+            '    </shape>']
+    for i, (p0, p1) in enumerate(edges):
+        out += [f'    <shape type="cylinder" id="edge_{i:02d}">',
+                f'        {_v("p0", p0)}', f'        {_v("p1", p1)}',
+                f'        <float name="radius" value="{r:g}"/>',
+                '        <transform name="to_world"><scale value="$scale"/></transform>',
+                '        <emitter type="area"><rgb name="radiance" value="4"/></emitter>',
+                '    </shape>']
+    out.append('</scene>')
+    return "\n".join(out) + "\n"
+
+
+def main() -> None:
+    files = {
+        "lines.xml": lines_xml(),
+        "lines_shape.xml": shape_rig(),
+        "lines_exact.xml": exact_rig(),
+        "room_geometry.xml": room_xml(),
+        "room.xml": exact_rig("room_geometry.xml",
+                              '<integrator type="path"><integer name="max_depth" value="4"/></integrator>'),
+    }
+    for name, text in files.items():
+        (HERE / name).write_text(text)
+        print("wrote", HERE / name)
+
+
+if __name__ == "__main__":
+    main()
