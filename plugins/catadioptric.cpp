@@ -83,7 +83,7 @@ public:
         m_mirror.unit_extent(rho, z0, z1);
         m_width = props.get<double>("width", 2.0 * rho * m_mirror.ell);
         if (!(std::isfinite(m_width) && m_width > 0.0))
-            Throw("%s: 'width' must be a finite number > 0 (got %f)", PluginName, m_width);
+            Throw("%s: 'width' must be a finite number > 0 (got %g)", PluginName, m_width);
         m_width_f = (float) m_width;
         m_z_start = z0 - 1.0;
         m_needs_sample_3 = false;

@@ -81,11 +81,11 @@ struct ConicMirror {
               double theta_min_default_deg, double theta_max_default_deg) {
         alpha = alpha_;
         if (!(std::isfinite(alpha) && alpha >= 0.0))
-            RAYCGA_THROW("%s: 'eccentricity' must be a finite number >= 0 (got %f)",
+            RAYCGA_THROW("%s: 'eccentricity' must be a finite number >= 0 (got %g)",
                            plugin, alpha);
         ell = props.template get<double>("semi_latus_rectum", 1.0);
         if (!(std::isfinite(ell) && ell > 0.0))
-            RAYCGA_THROW("%s: 'semi_latus_rectum' must be a finite number > 0 (got %f)",
+            RAYCGA_THROW("%s: 'semi_latus_rectum' must be a finite number > 0 (got %g)",
                            plugin, ell);
         double tmin = props.template get<double>("theta_min", theta_min_default_deg),
                tmax = props.template get<double>("theta_max", theta_max_default_deg);

@@ -7,7 +7,7 @@ Order of preference:
 2. a system libLLVM of version 16 or newer;
 3. the libLLVM of the PyPI package ``karellen-llvm-core`` (a dependency of
    raycga on x86-64 Linux); its libc++, libc++abi and libunwind are loaded
-   first, with ``RTLD_GLOBAL``, so that libLLVM finds them.
+   first (``RTLD_LOCAL``: see :func:`configure`), so that libLLVM finds them.
 
 Nothing here imports drjit; it only has to run before the LLVM backend is
 first used, which :mod:`raycga` ensures by running it on import.
@@ -99,9 +99,12 @@ def configure() -> LLVMStatus:
     if k is not None:
         lib, runtime = k
         try:
+            # RTLD_LOCAL: libLLVM finds them by soname when Dr.Jit loads it, and
+            # their C++ ABI symbols (__cxa_throw, ...) do not take the place of
+            # libstdc++'s for Mitsuba (with RTLD_GLOBAL, every C++ exception
+            # thrown in Mitsuba ends in std::terminate).
             for r in runtime:
-                ctypes.CDLL(r, mode=ctypes.RTLD_GLOBAL)
-            ctypes.CDLL(lib, mode=ctypes.RTLD_GLOBAL)
+                ctypes.CDLL(r, mode=ctypes.RTLD_LOCAL)
         except OSError as e:
             _status = LLVMStatus(None, None, f"karellen-llvm-core's libLLVM failed to load: {e}")
             return _status

@@ -125,9 +125,10 @@ class LineResult:
     coverage: float = math.nan
     arc_deg: float = math.nan
     band_halfwidth_px: float = math.nan
-    points_fit_cx: float = math.nan
-    points_fit_cy: float = math.nan
-    points_fit_r: float = math.nan
+    centre_radius_judged: bool = False
+    sphere_fit_cx: float = math.nan
+    sphere_fit_cy: float = math.nan
+    sphere_fit_r: float = math.nan
     points: np.ndarray | None = field(default=None, repr=False)
 
     @property
@@ -180,6 +181,11 @@ class _Geom:
         D = self.dline / np.linalg.norm(np.cross(g, self.mhat), axis=-1)
         return np.arcsin(np.clip(self.rho / D, 0.0, 1.0))
 
+    def depth(self, psi):
+        """Distance from the focus to the line point seen along g(psi)."""
+        g = self.li.directions(psi)
+        return self.dline / np.linalg.norm(np.cross(g, self.mhat), axis=-1)
+
     def lam(self, psi, delta=None):
         """Conformal scale (px / rad) at (psi, delta): scale * ell / (1 - u_z)."""
         psi = np.asarray(psi, dtype=np.float64)
@@ -191,6 +197,15 @@ class _Geom:
         u = (np.cos(delta)[..., None] * self.li.directions(psi)
              + np.sin(delta)[..., None] * self.n)
         return self.cam.local_to_pixel(direction_to_stereo(u, self.cam.ell)), u
+
+
+def _needs_trim(cam, g, psi_e, sgn, eps=1e-6):
+    """True if a visible-arc end at ``psi_e`` is a segment end or a mirror crossing."""
+    pb = psi_e + sgn * eps
+    if pb <= 0.0 or pb >= g.li.psi_end:
+        return True
+    pxb, ub = g.pixel(np.array([pb]), np.array([0.0]))
+    return bool(cam.in_image(pxb)[0] and cam.in_mirror_direction(ub)[0])
 
 
 def _box2_cdf(s, a, b):
@@ -260,7 +275,7 @@ def validate_line_images(image, camera: ParaCatadioptricCamera, lines, *,
                          max_radius_px=400.0, tolerances: Tolerances | None = None,
                          gate_margin_px=2.0, crossing_margin_px=1.5, bin_px=2.0,
                          end_trim_px=None, min_points=12, min_coverage=0.8,
-                         keep_points=False):
+                         min_arc_deg=30.0, keep_points=False, locator="median"):
     """Detect and validate the circle image of every line.
 
     Parameters
@@ -365,14 +380,16 @@ def validate_line_images(image, camera: ParaCatadioptricCamera, lines, *,
         lam_med = float(np.median(lam_c))
         hpx_med = float(np.median(hw_c * lam_c))
         trim_px = end_trim_px if end_trim_px is not None else 6 * hpx_med + gate_margin_px + bin_px
-        t0 = trim_px / float(lam_c[0])
-        t1 = trim_px / float(lam_c[-1])
         dpsi = bin_px / lam_med
         runs = []                                   # (first psi, n bins, first bin index)
         nb_tot = 0
         for lo, hi in li.visible:
-            lo = max(lo, t0)
-            hi = min(hi, li.psi_end - t1)
+            # trim interval ends caused by the segment's ends or by the line
+            # passing behind the mirror; rim/image ends are handled per bin
+            if _needs_trim(camera, g, lo, -1.0):
+                lo = lo + trim_px / float(g.lam(np.array([lo]))[0])
+            if _needs_trim(camera, g, hi, +1.0):
+                hi = hi - trim_px / float(g.lam(np.array([hi]))[0])
             nb = int((hi - lo) // dpsi)
             if nb >= 1:
                 runs.append((lo, nb, nb_tot))
@@ -393,6 +410,8 @@ def validate_line_images(image, camera: ParaCatadioptricCamera, lines, *,
                 dl = sgn * (hwb + (gate_margin_px + 1.0) / lam_b)
                 pxb, ub = g.pixel(ps, dl)
                 rr = np.hypot(pxb[:, 0] - ctr[0], pxb[:, 1] - ctr[1])
+                # the line must lie in front of the mirror (ray starts on it)
+                ok_bin &= g.depth(ps) - 2.0 * g.rho > camera.ell / (1.0 - ub[:, 2])
                 ok_bin &= ((pxb[:, 0] >= 1) & (pxb[:, 0] <= W - 1) & (pxb[:, 1] >= 1)
                            & (pxb[:, 1] <= H - 1) & camera.in_mirror_direction(ub)
                            & (rr >= rim_in + 1.0) & (rr <= rim_out - 1.0))
@@ -480,20 +499,45 @@ def validate_line_images(image, camera: ParaCatadioptricCamera, lines, *,
                                       coverage=coverage, band_halfwidth_px=hpx_med, **base))
             continue
         mpsi = spsi[good] / sw[good]
-        mdl = sdl[good] / sw[good]
+        if locator == "centroid":
+            mdl = sdl[good] / sw[good]
+        else:
+            # area median across the band: the offset c splitting the bin's
+            # band (radiance x solid angle) into equal halves, with each pixel
+            # treated as a square (side 1/lambda, rotated to the local normal)
+            # of uniform density.  Exact for box-filtered straight edges as
+            # long as the edge pixels do not reach the centre line.
+            rvF = PX[idx[F_pix]] - np.array([li.cx, li.cy])
+            rnF = np.hypot(rvF[:, 0], rvF[:, 1])
+            lamF = LAM[idx[F_pix]]
+            ea = np.abs(rvF[:, 0]) / rnF / lamF
+            eb = np.abs(rvF[:, 1]) / rnF / lamF
+            dF = delta[F_pix]
+            c_lo = np.full(nbins, float(np.min(dF - ea - eb)))
+            c_hi = np.full(nbins, float(np.max(dF + ea + eb)))
+            for _ in range(60):
+                c = 0.5 * (c_lo + c_hi)
+                Gc = np.bincount(F_bin, weights=wF * (2.0 * _box2_cdf(c[F_bin] - dF, ea, eb) - 1.0),
+                                 minlength=nbins)
+                up = Gc > 0
+                c_hi = np.where(up, c, c_hi)
+                c_lo = np.where(up, c_lo, c)
+            mdl = (0.5 * (c_lo + c_hi))[good]
         pts, _ = g.pixel(mpsi, mdl)
-        # circle fit: weighted small-circle (plane) fit of the band's pixels on
-        # the sphere; the stereographic image of a small circle is a circle.
+        # secondary estimate: weighted small-circle (plane) fit of the band's
+        # pixels on the sphere (centroid based); a small circle maps to a circle
         wfit = np.bincount(F_pix, weights=F_frac * good[F_bin], minlength=idx.size) * wpix
-        fit = _fit_small_circle(U[idx], wfit, g.n)
+        sfit = _fit_small_circle(U[idx], wfit, g.n)
+        if sfit is not None:
+            c_loc, r_loc = _small_circle_to_image(sfit[0], sfit[1], camera.ell)
+            c_px = camera.local_to_pixel(c_loc)
+            sfit = (float(c_px[0]), float(c_px[1]), r_loc * camera.scale_px)
+        # primary: circle fitted to the detected curve points in the image
+        fit = _fit_circle(pts)
         if fit is None:
             results.append(LineResult(status="fail", reason="circle fit failed",
                                       coverage=coverage, band_halfwidth_px=hpx_med, **base))
             continue
-        c_loc, r_loc = _small_circle_to_image(fit[0], fit[1], camera.ell)
-        c_px = camera.local_to_pixel(c_loc)
-        fit = (c_px[0], c_px[1], r_loc * camera.scale_px)
-        pfit = _fit_circle(pts)
         fcx, fcy, fr = map(float, fit)
         sd = np.hypot(pts[:, 0] - li.cx, pts[:, 1] - li.cy) - li.r
         fres = np.hypot(pts[:, 0] - fcx, pts[:, 1] - fcy) - fr
@@ -503,22 +547,28 @@ def validate_line_images(image, camera: ParaCatadioptricCamera, lines, *,
         drr = fr - li.r
         msd = float(sd.mean())
         fails = []
-        if de > tol.centre_px:
+        arc = float(np.degrees(ang.max() - ang.min()))
+        judged = arc >= min_arc_deg
+        if judged and de > tol.centre_px:
             fails.append(f"centre {de:.4f} > {tol.centre_px:g}")
-        if abs(drr) > tol.radius_px:
+        if judged and abs(drr) > tol.radius_px:
             fails.append(f"radius {drr:+.4f} > {tol.radius_px:g}")
         if abs(msd) > tol.mean_signed_px:
             fails.append(f"mean signed {msd:+.4f} > {tol.mean_signed_px:g}")
+        notes = list(fails)
+        if not judged:
+            notes.append(f"arc {arc:.0f} deg < min_arc_deg {min_arc_deg:g}: centre/radius not judged")
         results.append(LineResult(
-            status="fail" if fails else "pass", reason="; ".join(fails),
+            status="fail" if fails else "pass", reason="; ".join(notes),
+            centre_radius_judged=judged,
             fit_cx=fcx, fit_cy=fcy, fit_r=fr, dx=dx, dy=dy, centre_error=de, radius_error=drr,
             mean_signed_distance=msd, rms=float(np.sqrt(np.mean(sd ** 2))),
             fit_rms=float(np.sqrt(np.mean(fres ** 2))), n_points=int(pts.shape[0]),
             n_pixels=int(np.count_nonzero(wfit)), coverage=coverage,
-            arc_deg=float(np.degrees(ang.max() - ang.min())), band_halfwidth_px=hpx_med,
-            points_fit_cx=float(pfit[0]) if pfit is not None else math.nan,
-            points_fit_cy=float(pfit[1]) if pfit is not None else math.nan,
-            points_fit_r=float(pfit[2]) if pfit is not None else math.nan,
+            arc_deg=arc, band_halfwidth_px=hpx_med,
+            sphere_fit_cx=sfit[0] if sfit is not None else math.nan,
+            sphere_fit_cy=sfit[1] if sfit is not None else math.nan,
+            sphere_fit_r=sfit[2] if sfit is not None else math.nan,
             points=pts if keep_points else None, **base))
     return results
 

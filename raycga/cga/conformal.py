@@ -163,11 +163,14 @@ def sphere(X1: Multivector, X2: Multivector, X3: Multivector, X4: Multivector) -
     return X1 ^ X2 ^ X3 ^ X4
 
 
-def _single_grade(X: Multivector) -> int:
-    g = X.grades_present()
-    if len(g) != 1:
-        raise ValueError(f"meet needs blades of a single grade, got grades {g}")
-    return g[0]
+def _single_grade(X: Multivector, rtol: float = 1e-9) -> int:
+    """The grade of a blade (other grades must be rounding-level, < rtol)."""
+    mags = np.array([np.max(np.abs(X.data[..., G41.grade_slice(k)]), initial=0.0)
+                     for k in range(G41.dim + 1)])
+    k = int(np.argmax(mags))
+    if np.any(np.delete(mags, k) > rtol * mags[k]):
+        raise ValueError(f"meet needs blades of a single grade, got magnitudes {mags}")
+    return k
 
 
 def meet(Mr: Multivector, Ms: Multivector) -> Multivector:
@@ -183,13 +186,13 @@ def meet(Mr: Multivector, Ms: Multivector) -> Multivector:
     >>> import numpy as np
     >>> Sigma = sphere(up([1., 0, 0]), up([0., 1, 0]), up([0., 0, 1]), up([-1., 0, 0]))
     >>> L = line(up([-5., 0, 0]), up([5., 0, 0]))     # the e1 axis
-    >>> A, B = point_pair_points(meet(Sigma, L))
+    >>> A, B, T2 = point_pair_points(meet(Sigma, L))
     >>> np.round(np.sort([down(A)[0], down(B)[0]]), 12)
     array([-1.,  1.])
     """
     r, s = _single_grade(Mr), _single_grade(Ms)
     k = 2 * G41.dim - r - s
-    return (Mr * Ms).grade(k).dual()
+    return (Mr.grade(r) * Ms.grade(s)).grade(k).dual()
 
 
 def point_pair_points(T: Multivector) -> tuple[Multivector, Multivector, np.ndarray]:

@@ -167,7 +167,7 @@ def _screw_coefficients(phi: np.ndarray, w: np.ndarray):
             i2 += sgn * pk * S[2 * k + 1] / fact_odd
             if k > 0:
                 # term phi^(2k-2) (C0 - C_2k) (-1)^k / (2k)!
-                hh += sgn * (pk / p2 if False else pk_prev) * (C[0] - C[2 * k]) / fact_even
+                hh += sgn * pk_prev * (C[0] - C[2 * k]) / fact_even
             pk_prev = pk
             pk = pk * p2
         I1[small], I2p[small], h[small] = i1, i2, hh

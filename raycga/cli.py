@@ -1,0 +1,205 @@
+"""The ``raycga`` command line: render scenes, validate line images, run the demo.
+
+    raycga render SCENE.xml -o OUT.exr [--spp N] [--resolution WxH] [--variant V]
+    raycga validate SCENE.xml [--exr IMAGE.exr] [--json OUT.json] [...]
+    raycga demo [--out renders]
+    raycga plugin-dir
+
+Every command exits 0 on success, 1 when a validation fails, and 2 on bad
+input (missing file, malformed scene, out-of-range parameter), with a message
+that names the problem.  No command leaves a partial output file behind.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class UsageError(Exception):
+    """Bad input: reported with exit code 2."""
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got '{text}'") from None
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
+    return v
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got '{text}'") from None
+    if not (v > 0 and v < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text}")
+    return v
+
+
+def _resolution(text: str):
+    from .render import parse_resolution
+
+    try:
+        return parse_resolution(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def _scene_params(pairs):
+    out = {}
+    for p in pairs or ():
+        if "=" not in p:
+            raise UsageError(f"scene parameter must be NAME=VALUE (got '{p}')")
+        k, v = p.split("=", 1)
+        out[k] = v
+    return out
+
+
+def _add_render_options(p: argparse.ArgumentParser) -> None:
+    from .render import DEFAULT_VARIANT
+
+    p.add_argument("--spp", type=_positive_int, help="samples per pixel (default: the scene's)")
+    p.add_argument("--resolution", type=_resolution, metavar="WxH",
+                   help="film resolution (default: the scene's)")
+    p.add_argument("--variant", default=DEFAULT_VARIANT,
+                   help=f"Mitsuba variant (default: {DEFAULT_VARIANT})")
+    p.add_argument("-D", dest="params", action="append", metavar="NAME=VALUE",
+                   help="scene parameter ($NAME in the XML), repeatable")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="raycga", description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("render", help="render a Mitsuba scene to EXR (and a PNG preview)")
+    r.add_argument("scene", help="Mitsuba XML scene")
+    r.add_argument("-o", "--output", required=True, help="output .exr (a .png preview is written beside)")
+    _add_render_options(r)
+
+    v = sub.add_parser("validate", help="validate the line images of a para-catadioptric scene")
+    v.add_argument("scene", help="Mitsuba XML scene (a para-catadioptric rig of emissive lines)")
+    v.add_argument("--exr", help="validate this image instead of rendering the scene")
+    v.add_argument("--json", help="write the table as JSON to this file")
+    v.add_argument("--save", help="also write the rendered image to this .exr")
+    v.add_argument("--max-radius", type=_positive_float, default=400.0,
+                   help="validate lines whose image circle has at most this radius, px (default 400)")
+    v.add_argument("--tol-centre", type=_positive_float, default=0.05,
+                   help="tolerance on the centre error, px (default 0.05)")
+    v.add_argument("--tol-radius", type=_positive_float, default=0.05,
+                   help="tolerance on the radius error, px (default 0.05)")
+    v.add_argument("--tol-mean", type=_positive_float, default=0.015,
+                   help="tolerance on the mean signed distance, px (default 0.015)")
+    _add_render_options(v)
+
+    d = sub.add_parser("demo", help="render and validate the demo scenes (make demo)")
+    d.add_argument("--out", default="renders", help="output folder (default: renders)")
+    d.add_argument("--scenes", default=None, help="folder of the demo scenes (default: the repo's scenes/)")
+    d.add_argument("--spp", type=_positive_int, default=256, help="samples per pixel (default 256)")
+    d.add_argument("--resolution", type=_resolution, default=(1024, 1024), metavar="WxH")
+    d.add_argument("--variant", default="llvm_ad_rgb")
+
+    sub.add_parser("plugin-dir", help="print the folder to pass to 'mitsuba -a'")
+    return ap
+
+
+def cmd_render(args) -> int:
+    from . import render as R
+
+    out = Path(args.output)
+    if out.suffix.lower() != ".exr":
+        raise UsageError(f"output must be an .exr file (got '{out}')")
+    R.set_variant(args.variant)
+    scene = R.load_scene(args.scene, args.resolution, **_scene_params(args.params))
+    img = R.render(scene, spp=args.spp, progress=not args.quiet)
+    R.write_exr(img, out)
+    R.write_png(img, out.with_suffix(".png"))
+    print(f"wrote {out} and {out.with_suffix('.png')} ({img.shape[1]}x{img.shape[0]})")
+    return EXIT_OK
+
+
+def validate_scene(scene_path, *, exr=None, spp=None, resolution=None, variant="llvm_ad_rgb",
+                   params=None, tolerances=None, max_radius=400.0, save=None, progress=True):
+    """Render (or read) a para-catadioptric scene and validate its line images.
+
+    Returns the list of per-line results of :func:`raycga.validate.validate`.
+    """
+    from . import render as R
+    from . import scene as S
+    from . import validate as V
+
+    R.set_variant(variant)
+    scene = R.load_scene(scene_path, resolution, **(params or {}))
+    try:
+        cam = S.camera(scene)
+    except S.SceneError as e:
+        raise UsageError(f"{scene_path}: {e}") from None
+    lines = S.lines(scene)
+    if not lines:
+        raise UsageError(f"{scene_path}: no emissive cylinders (lines) in the scene")
+    if exr is not None:
+        img = R.read_exr(exr)
+        if img.shape[1] != cam.resolution[0] or img.shape[0] != cam.resolution[1]:
+            raise UsageError(f"image '{exr}' is {img.shape[1]}x{img.shape[0]} but the scene's film "
+                             f"is {cam.resolution[0]}x{cam.resolution[1]}")
+    else:
+        img = R.render(scene, spp=spp, progress=progress)
+        if save:
+            R.write_exr(img, save)
+    return V.validate(img, cam, [(l.p0, l.p1, l.radius) for l in lines],
+                      names=[l.name for l in lines], max_radius_px=max_radius,
+                      **(tolerances or {}))
+
+
+def cmd_validate(args) -> int:
+    from . import validate as V
+
+    tol = dict(tol_centre=args.tol_centre, tol_radius=args.tol_radius, tol_mean=args.tol_mean)
+    results = validate_scene(args.scene, exr=args.exr, spp=args.spp, resolution=args.resolution,
+                             variant=args.variant, params=_scene_params(args.params),
+                             tolerances=tol, max_radius=args.max_radius, save=args.save,
+                             progress=not args.quiet)
+    print(V.format_table(results, title=str(args.scene)))
+    if args.json:
+        from .render import _atomic
+
+        payload = json.dumps(V.to_dict(results, scene=str(args.scene)), indent=2)
+        _atomic(Path(args.json), lambda tmp: Path(tmp).write_text(payload))
+    return EXIT_OK if V.all_passed(results) else EXIT_FAILED
+
+
+def cmd_plugin_dir(args) -> int:
+    from . import plugin_dir
+
+    print(plugin_dir())
+    return EXIT_OK
+
+
+def cmd_demo(args) -> int:
+    from .demo import run_demo
+
+    return run_demo(out=Path(args.out), scenes=args.scenes, spp=args.spp,
+                    resolution=args.resolution, variant=args.variant)
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    from .render import RenderError
+
+    try:
+        return {"render": cmd_render, "validate": cmd_validate, "demo": cmd_demo,
+                "plugin-dir": cmd_plugin_dir}[args.command](args)
+    except (UsageError, RenderError, FileNotFoundError, ValueError) as e:
+        print(f"raycga {args.command}: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())
