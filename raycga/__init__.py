@@ -52,7 +52,7 @@ def _register() -> None:
         return  # a source checkout without built plugins: the CGA core still works
     import mitsuba as mi
     fr = mi.file_resolver()
-    if str(d) not in [str(p) for p in fr]:
+    if str(d) not in [str(fr[i]) for i in range(len(fr))]:
         fr.prepend(str(d))
 
 

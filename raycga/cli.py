@@ -129,7 +129,8 @@ def validate_scene(scene_path, *, exr=None, spp=None, resolution=None, variant="
                    params=None, tolerances=None, max_radius=400.0, save=None, progress=True):
     """Render (or read) a para-catadioptric scene and validate its line images.
 
-    Returns the list of per-line results of :func:`raycga.validate.validate`.
+    Returns a :class:`ValidationRun` (per-line results of
+    :func:`raycga.validate.validate_line_images`).
     """
     from . import render as R
     from . import scene as S
@@ -153,26 +154,57 @@ def validate_scene(scene_path, *, exr=None, spp=None, resolution=None, variant="
         img = R.render(scene, spp=spp, progress=progress)
         if save:
             R.write_exr(img, save)
-    return V.validate(img, cam, [(l.p0, l.p1, l.radius) for l in lines],
-                      names=[l.name for l in lines], max_radius_px=max_radius,
-                      **(tolerances or {}))
+    tol = V.Tolerances(**{k: v for k, v in (tolerances or {}).items()})
+    results = V.validate_line_images(img, cam, [(l.p0, l.p1, l.radius) for l in lines],
+                                     max_radius_px=max_radius, tolerances=tol)
+    return ValidationRun(results=results, tolerances=tol, names=[l.name for l in lines])
+
+
+class ValidationRun:
+    """The per-line results of one validation, with the tolerances and line names."""
+
+    def __init__(self, results, tolerances, names):
+        self.results, self.tolerances, self.names = results, tolerances, names
+
+    @property
+    def passed(self) -> bool:
+        """No line failed and at least one was judged."""
+        return (any(r.status == "pass" for r in self.results)
+                and all(r.status != "fail" for r in self.results))
+
+    def table(self, title: str = "") -> str:
+        from . import validate as V
+
+        t = self.tolerances
+        head = (f"{title}\ntolerances: centre {t.centre_px:g} px, radius {t.radius_px:g} px, "
+                f"mean signed distance {t.mean_signed_px:g} px")
+        return head + "\n" + V.format_table(self.results, names=self.names)
+
+    def to_dict(self, **extra) -> dict:
+        from . import validate as V
+
+        d = V.results_to_dict(self.results, self.tolerances, names=self.names)
+        d["passed"] = self.passed
+        d.update(extra)
+        return d
 
 
 def cmd_validate(args) -> int:
-    from . import validate as V
-
-    tol = dict(tol_centre=args.tol_centre, tol_radius=args.tol_radius, tol_mean=args.tol_mean)
-    results = validate_scene(args.scene, exr=args.exr, spp=args.spp, resolution=args.resolution,
+    tol = dict(centre_px=args.tol_centre, radius_px=args.tol_radius, mean_signed_px=args.tol_mean)
+    run = validate_scene(args.scene, exr=args.exr, spp=args.spp, resolution=args.resolution,
                              variant=args.variant, params=_scene_params(args.params),
                              tolerances=tol, max_radius=args.max_radius, save=args.save,
                              progress=not args.quiet)
-    print(V.format_table(results, title=str(args.scene)))
+    print(run.table(title=str(args.scene)))
     if args.json:
         from .render import _atomic
 
-        payload = json.dumps(V.to_dict(results, scene=str(args.scene)), indent=2)
+        payload = json.dumps(run.to_dict(scene=str(args.scene)), indent=2)
         _atomic(Path(args.json), lambda tmp: Path(tmp).write_text(payload))
-    return EXIT_OK if V.all_passed(results) else EXIT_FAILED
+    if not run.passed:
+        print("validation FAILED" if any(r.status == "fail" for r in run.results)
+              else "validation FAILED: no line could be judged", file=sys.stderr)
+    return EXIT_OK if run.passed else EXIT_FAILED
 
 
 def cmd_plugin_dir(args) -> int:

@@ -198,7 +198,7 @@ def render_reference(camera: ParaCatadioptricCamera, cylinders, spp=4, *, jitter
         for s0 in range(0, H * W, chunk):
             sl = slice(s0, min(s0 + chunk, H * W))
             pc = np.stack([cols[sl] + 0.5, rows[sl] + 0.5], axis=-1)
-            o, dvec, inm = _local_rays(camera, pc)
+            o, dvec, _ = _local_rays(camera, pc)
             lam = camera.scale_at_pixel(pc)          # px per radian
             c = np.zeros(pc.shape[0], dtype=bool)
             for p0, p1, r, _ in cl:

@@ -14,18 +14,33 @@ cylinder of radius ``radius``) the validator
    predicted arc;
 3. locates the curve with sub-pixel precision: the gated pixels are mapped to
    directions on the unit sphere (inverse stereographic map of the camera) and,
-   in short bins along the arc, the intensity- and solid-angle-weighted
-   centroid of the angular offset across the band is computed.  On the sphere
-   the band of a cylinder is exactly symmetric about the line's great circle
-   (``|u.n| <= rho |u x m| / |M|`` is even in the offset), so this centroid
-   has no band-asymmetry bias, unlike an image-plane centroid, which is
-   biased by the varying conformal scale of the stereographic map (band
-   asymmetry, ~ h^2 grad(log scale)/2) and by the circle's curvature
-   (~ h^2 / 3R) -- both of order 0.01 px for 2-px wide bands;
-4. maps the centroids back to pixels (the detected curve points), fits a
+   in short bins along the arc (pixels split between neighbouring bins by their
+   footprint), the offset across the band that splits the band's
+   radiance x solid angle into equal halves (area median, each pixel a
+   square of uniform density) is found.  On the sphere the band of a
+   cylinder is exactly symmetric about the line's great circle
+   (``|u.n| <= rho |u x m| / |M|`` is even in the offset), so the median (or
+   centroid) there has no band-asymmetry bias, unlike an image-plane
+   centroid, which is biased by the varying conformal scale of the
+   stereographic map (~ h^2 grad(log scale) / 2) and by the circle's
+   curvature (~ h^2 / 3R), both ~0.01 px for 2-px half-width bands.  The
+   area median, unlike a centroid over pixel centres, has no pixel-phase
+   error for box-filtered edges (a centroid errs by up to ~0.03 px where
+   the band runs along a pixel row or column);
+4. maps the medians back to pixels (the detected curve points), fits a
    circle to them in the image (:class:`skimage.measure.CircleModel` followed
    by a geometric least-squares refinement) and compares it with the analytic
    circle.
+
+A secondary estimate (``sphere_fit_*``) fits a small circle on the sphere to
+all band pixels (weighted plane fit) and maps it to the image.
+
+Measured accuracy (exact reference images, 1024x1024, 16x16 spp, bands
+3-5 px wide, 5 judged lines with crossings): ``|mean signed distance|``
+<= 0.001 px, centre <= 0.008 px, radius <= 0.005 px; with Gaussian noise
+sigma = 5% / 10% of the radiance (10 seeds) the mean biases stay <= 0.0013 /
+0.0028 px (mean signed) and <= 0.010 / 0.023 px (centre).  Run
+``python -m raycga.validate`` to reproduce.
 
 The result per line is a :class:`LineResult`; :func:`format_table` and
 :func:`results_to_dict` / :func:`results_to_json` serialise them.
@@ -35,14 +50,17 @@ Examples
 >>> import numpy as np
 >>> from raycga.catadioptric import ParaCatadioptricCamera
 >>> from raycga.reference import render_reference
->>> cam = ParaCatadioptricCamera.centered(1.0, 25.0, 175.0, (160, 160))
->>> lines = [([-4.0, 0.6, -1.0], [4.0, 0.6, -1.0], 0.04)]
+>>> cam = ParaCatadioptricCamera.centered(1.0, 40.0, 175.0, (256, 256))
+>>> lines = [([-4.0, 1.0, -0.3], [4.0, 1.0, -0.3], 0.06)]     # (p0, p1, radius)
 >>> img = render_reference(cam, [l + (1.0,) for l in lines], spp=8)
 >>> res = validate_line_images(img, cam, lines)
->>> res[0].status, res[0].n_points > 50
-('pass', True)
->>> abs(res[0].mean_signed_distance) < 0.01
+>>> res[0].status, res[0].n_points
+('pass', 37)
+>>> bool(abs(res[0].mean_signed_distance) < 0.005 and res[0].centre_error < 0.02)
 True
+>>> print(format_table(res))                            # doctest: +NORMALIZE_WHITESPACE
+line  status  r_px   dx       dy       |dc|    dr       mean_sd  rms     npts  arc_deg  reason
+0     pass    48.64  -0.0015  +0.0051  0.0053  -0.0039  +0.0007  0.0082  37    84
 """
 
 from __future__ import annotations
@@ -275,7 +293,7 @@ def validate_line_images(image, camera: ParaCatadioptricCamera, lines, *,
                          max_radius_px=400.0, tolerances: Tolerances | None = None,
                          gate_margin_px=2.0, crossing_margin_px=1.5, bin_px=2.0,
                          end_trim_px=None, min_points=12, min_coverage=0.8,
-                         min_arc_deg=30.0, keep_points=False, locator="median"):
+                         min_arc_deg=45.0, keep_points=False, locator="median"):
     """Detect and validate the circle image of every line.
 
     Parameters
@@ -304,8 +322,18 @@ def validate_line_images(image, camera: ParaCatadioptricCamera, lines, *,
         Minimum number of curve points for a verdict.
     min_coverage : float
         Minimum fraction of usable arc bins where the band is detected.
+    min_arc_deg : float
+        Centre and radius are judged only when the detected points span at
+        least this angle of the circle (short arcs determine centre and
+        radius poorly: errors grow like 1/arc^2 while the curve itself is
+        still accurately located); the mean signed distance is always judged.
     keep_points : bool
         Store the detected curve points (pixels) in ``LineResult.points``.
+    locator : {'median', 'centroid'}
+        Sub-pixel locator across the band: area median (default; exact for
+        box-filtered straight edges when the band is >= ~3 px wide, i.e. no
+        pixel reaches both edges) or intensity centroid (simpler, suffers a
+        pixel-phase error of up to ~0.03 px on axis-aligned stretches).
 
     Returns
     -------
@@ -365,8 +393,7 @@ def validate_line_images(image, camera: ParaCatadioptricCamera, lines, *,
         if not li.visible:
             results.append(LineResult(status="skipped", reason="no visible arc", **base))
             continue
-        idx, psi, delta, hw = gate(i, gate_margin_px, 0.0)
-        lam = LAM[idx]
+        idx, psi, delta, _ = gate(i, gate_margin_px, 0.0)
         # excluded pixels: other lines' gates
         excl = np.zeros(idx.size, dtype=bool)
         for j, og in other_gates.items():
@@ -583,8 +610,9 @@ _COLS = [("index", "line", "{:d}"), ("status", "status", "{}"), ("analytic_r", "
          ("rms", "rms", "{:.4f}"), ("n_points", "npts", "{:d}"), ("arc_deg", "arc_deg", "{:.0f}")]
 
 
-def format_table(results):
-    """Format results as a fixed-width text table.
+def format_table(results, names=None):
+    """Format results as a fixed-width text table (``names``: optional line
+    names, indexed like the lines, shown in a last column).
 
     Examples
     --------
@@ -603,8 +631,10 @@ def format_table(results):
             else:
                 row.append(fmt.format(v))
         row.append(r.reason)
+        if names is not None:
+            row.append(str(names[r.index]))
         rows.append(row)
-    head = [c[1] for c in _COLS] + ["reason"]
+    head = [c[1] for c in _COLS] + ["reason"] + (["name"] if names is not None else [])
     widths = [max(len(head[k]), *(len(rw[k]) for rw in rows)) if rows else len(head[k])
               for k in range(len(head))]
     lines = ["  ".join(h.ljust(w) for h, w in zip(head, widths)).rstrip()]
@@ -613,7 +643,7 @@ def format_table(results):
     return "\n".join(lines)
 
 
-def results_to_dict(results, tolerances: Tolerances | None = None):
+def results_to_dict(results, tolerances: Tolerances | None = None, names=None):
     """JSON-ready dict: ``{'tolerances': ..., 'all_passed': bool, 'lines': [...]}``.
 
     ``all_passed`` is True when no line failed (skipped lines do not count).
@@ -633,6 +663,8 @@ def results_to_dict(results, tolerances: Tolerances | None = None):
         if pts is not None:
             d["points"] = np.asarray(pts).tolist()
         d = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+        if names is not None:
+            d["name"] = str(names[r.index])
         out.append(d)
     return {"tolerances": asdict(tol),
             "all_passed": all(r.status != "fail" for r in results),
@@ -645,3 +677,65 @@ def results_to_dict(results, tolerances: Tolerances | None = None):
 def results_to_json(results, tolerances: Tolerances | None = None, **kw):
     """``json.dumps(results_to_dict(...))``."""
     return json.dumps(results_to_dict(results, tolerances), **kw)
+
+
+# ----------------------------------------------------------------------------
+# self-test / bias measurement:  python -m raycga.validate [N] [spp] [sigma,...] [seeds]
+# ----------------------------------------------------------------------------
+
+_DEMO_SEGMENTS = [
+    ([-4.0, 1.0, -0.3], [4.0, 1.0, -0.3]),
+    ([-1.6, -4.0, 0.5], [-1.6, 4.0, 0.5]),
+    ([-2.5, -3.8, -0.9], [3.5, 2.2, 0.3]),
+    ([-3.3, 0.2, 1.3], [3.7, -3.3, -0.8]),
+    ([0.8, 0.6, -1.0], [1.6, -0.4, -0.6]),
+    ([0.6, -3.0, -1.5], [2.4, 3.0, 1.5]),
+]
+
+
+def demo_scene(N=1024, halfwidth_px=2.0):
+    """Camera and lines ``(p0, p1, radius)`` of the bias study.
+
+    Radii give a band half-width of ``halfwidth_px`` at each segment's point
+    closest to the focus.
+    """
+    cam = ParaCatadioptricCamera.centered(1.0, 40.0, 175.0, (N, N))
+    lines = []
+    for p0, p1 in _DEMO_SEGMENTS:
+        p0, p1 = np.asarray(p0), np.asarray(p1)
+        t = np.clip(-(p0 @ (p1 - p0)) / ((p1 - p0) @ (p1 - p0)), 0, 1)
+        c = p0 + t * (p1 - p0)
+        D = np.linalg.norm(c)
+        lam = cam.scale_px * cam.ell / (1 - c[2] / D)
+        lines.append((p0, p1, float(halfwidth_px * D / lam)))
+    return cam, lines
+
+
+def _main(argv):
+    from raycga.reference import render_reference
+    N = int(argv[0]) if len(argv) > 0 else 1024
+    spp = int(argv[1]) if len(argv) > 1 else 16
+    sigmas = [float(x) for x in argv[2].split(",")] if len(argv) > 2 else [0.05, 0.1]
+    seeds = int(argv[3]) if len(argv) > 3 else 10
+    cam, lines = demo_scene(N)
+    img = render_reference(cam, [l + (1.0,) for l in lines], spp=spp)
+    res = validate_line_images(img, cam, lines)
+    print(f"exact image {N}x{N}, {spp}x{spp} spp")
+    print(format_table(res))
+    for sig in sigmas:
+        acc = []
+        for seed in range(seeds):
+            noisy = img + np.random.default_rng(seed).normal(0.0, sig, img.shape)
+            acc.append([(r.index, r.dx, r.dy, r.radius_error, r.mean_signed_distance, r.passed)
+                        for r in validate_line_images(noisy, cam, lines) if r.centre_radius_judged])
+        a = np.array(acc, dtype=float)
+        print(f"noise sigma={sig:g} x radiance, {seeds} seeds: mean (std) over seeds")
+        for k in range(a.shape[1]):
+            m, sd = a[:, k].mean(0), a[:, k].std(0)
+            print(f"  line {int(m[0])}: dx {m[1]:+.4f} ({sd[1]:.4f})  dy {m[2]:+.4f} ({sd[2]:.4f})  "
+                  f"dr {m[3]:+.4f} ({sd[3]:.4f})  mean_sd {m[4]:+.5f} ({sd[4]:.5f})  pass {m[5]:.0%}")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import sys
+    _main(sys.argv[1:])

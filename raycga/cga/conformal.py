@@ -74,8 +74,8 @@ def up(x, lam: float = 1.0) -> Multivector:
     >>> import numpy as np
     >>> print(up(np.zeros(3)))        # the origin is -nbar/2
     -0.5 e4 + 0.5 e5
-    >>> print(up([2.0, 0, 0], lam=2.0))
-    1 e1 + 0.5 e5
+    >>> print(up([2.0, 0, 0], lam=2.0))   # = clifford's up(x / lam)
+    1 e1 + 1 e5
     """
     x = np.asarray(x, dtype=float)
     x2 = np.sum(x * x, axis=-1)

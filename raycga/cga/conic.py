@@ -34,7 +34,7 @@ Examples
 >>> from raycga.cga.conformal import up, down
 >>> x = np.array([0.6, 0.8, 0.0])               # on the unit sphere
 >>> y = down(conic_transform(up(x), 0.5))
->>> y, float(np.linalg.norm(y) - 0.5 * y[0])    # on |y| - alpha y1 = 1
+>>> y, round(float(np.linalg.norm(y) - 0.5 * y[0]), 12)   # on |y| - alpha y1 = 1
 (array([0.85714286, 1.14285714, 0.        ]), 1.0)
 """
 
@@ -307,10 +307,11 @@ def intersect_conic(origins, directions, alpha: float, ell: float, to_local=None
     Examples
     --------
     >>> import numpy as np
-    >>> hit, t, p, nrm, r = intersect_conic([[-5.0, 0.5, 0.0]], [[1.0, 0, 0]], 1.0, 1.0)
-    >>> # paraboloid 2 y1 = y2^2 + y3^2 - 1: hit at y1 = -0.375, reflected to the focus
+    >>> hit, t, p, nrm, r = intersect_conic([[5.0, 0.5, 0.0]], [[-1.0, 0, 0]], 1.0, 1.0)
+    >>> # paraboloid 2 y1 = y2^2 + y3^2 - 1: an axial ray from inside hits at
+    >>> # y1 = -0.375 and is reflected through the focus (the origin)
     >>> bool(hit[0]), round(float(t[0]), 12), np.round(r[0] * np.linalg.norm(p[0]), 12) + 0.0
-    (True, 4.625, array([ 0.375, -0.5  ,  0.   ]))
+    (True, 5.375, array([ 0.375, -0.5  ,  0.   ]))
     """
     V = _placement(ell, to_local)
     res = conic_ray_hits(origins, directions, alpha, V, t_min=t_min)

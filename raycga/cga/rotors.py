@@ -306,7 +306,7 @@ def invert(X: Multivector) -> Multivector:
     Examples
     --------
     >>> from raycga.cga.conformal import up, down
-    >>> down(invert(up([2.0, 0, 0])))
+    >>> down(invert(up([2.0, 0, 0]))) + 0.0
     array([0.5, 0. , 0. ])
     """
     return e * X * e
@@ -371,20 +371,37 @@ def rotor_exp(B: Multivector) -> Multivector:
     return Multivector(G41, d)
 
 
-def rotor_log(R: Multivector) -> Multivector:
+def rotor_log(R: Multivector, shortest: bool = True) -> Multivector:
     """The paper's ``ell(R)``: the generator ``B`` with ``exp(B) = R``.
 
     Inverse of :func:`rotor_exp` for displacement rotors (Theorem 1) and
     displacement-with-dilation rotors (§3.4).  ``R`` is first normalised to
     ``R ~R = 1``.  The rotation angle is ``phi = atan2(|S(<R>_2)|, <R>_0)``
-    in ``[0, pi]`` (so rotors with negative scalar part are fine; ``exp``
-    returns ``R`` itself, not ``-R``); at ``phi = pi`` exactly with no
-    spatial bivector part the plane is chosen perpendicular to the
-    translation so that ``exp(ell(R)) = R`` still holds.
+    (never an ``acos``).  ``R`` and ``-R`` are the same motion; by default
+    (``shortest=True``) the generator of the one with ``<R>_0 >= 0`` is
+    returned (``phi <= pi/2``, rotation angle ``psi <= pi``), so
+    ``exp(ell(R)) = +-R`` and §3.1's interpolation ``exp(lam ell(R2 ~R1)) R1``
+    is exactly SLERP with eq. (4)'s sign choice.  With ``shortest=False``
+    ``phi`` is in ``[0, pi]`` and ``exp(ell(R)) = R`` with its sign (at
+    ``phi = pi`` exactly with no spatial bivector part the plane is chosen
+    perpendicular to the translation).
 
     For a pure rotation ``R = q0 - q . (e23, e31, e12)`` this is the
     quaternion logarithm: ``ell(R) = -phi (q/|q|) I3`` with
-    ``phi = atan2(|q|, q0)``.
+    ``phi = atan2(|q|, q0)`` (of ``q`` or, by default, of ``-q`` when
+    ``q0 < 0``).
+
+    Parameters
+    ----------
+    R : Multivector
+        Displacement rotors, optionally times dilations.
+    shortest : bool
+        Return ``ell(-R)`` where ``<R>_0 < 0`` (default).  The exact-sign
+        generator (``False``) is ill-conditioned near ``R = -1`` with a
+        translation: its in-plane translation has size ``|t| / sinc(phi)``
+        (``phi -> pi``), so the float64 rounding of ``B`` itself limits
+        ``exp(ell(R))`` to about ``|t| eps / (pi - phi)``; the shortest
+        generator is always well conditioned (``sinc(phi) >= 2/pi``).
 
     Returns
     -------
@@ -399,6 +416,8 @@ def rotor_log(R: Multivector) -> Multivector:
     True
     """
     d = R.data
+    if shortest:
+        d = d * np.where(d[..., :1] < 0, -1.0, 1.0)
     r0 = d[..., 0]
     sp = np.stack([d[..., _E23], -d[..., _E13], d[..., _E12]], axis=-1)
     rN = d[..., _E45]
@@ -444,7 +463,7 @@ class Screw(NamedTuple):
 
     psi: np.ndarray          #: rotation angle (``2 phi``)
     plane: Multivector       #: unit spatial 2-blade ``P`` (``P^2 = -1``), 0 if none
-    axis: np.ndarray         #: ``a`` with ``P = a I3`` (zero vector if no rotation)
+    axis: np.ndarray         #: right-handed rotation axis, ``P = -axis I3`` (0 if none)
     t_perp: np.ndarray       #: component of ``t`` not in the plane of ``P``
     t_par: np.ndarray        #: component of ``t`` in the plane of ``P``
     t_par_prime: np.ndarray  #: ``-sinc(psi/2) t_par (cos(psi/2) - sin(psi/2) P)``
@@ -455,11 +474,12 @@ def screw_parameters(B: Multivector) -> Screw:
     """Screw parameters ``psi, P, t_perp, t_par`` of §2.1 from ``B = ell(R)``.
 
     With ``B = (psi/2) P + t n / 2`` (the parametrisation of §2.1), the rotor
-    ``exp(B)`` acts on points as: translate by ``-t_perp``, rotate by
-    ``psi`` about the axis ``a`` (with ``P = a I3``, i.e. *clockwise* in the
-    plane ``P`` by eq. 3's convention), then translate by ``t_par_prime``
-    (the tests check this against Euclidean formulas).  The paper's wording
-    "translate along t_perp" and "rotate by psi in the plane of P" leaves
+    ``exp(B)`` acts on points as: translate by ``-t_perp``, rotate by ``psi``
+    right-handedly about ``axis`` (``P = -axis I3``: by eq. 3's convention
+    ``exp(psi P / 2)`` turns *clockwise* in the plane ``P``), then translate
+    by ``t_par_prime = -sinc(psi/2) t_par (cos(psi/2) - sin(psi/2) P)``.
+    The tests check this against Euclidean formulas; the paper's wording
+    ("translate along t_perp", "rotate by psi in the plane of P") leaves
     these orientations implicit.
 
     Examples
@@ -467,7 +487,7 @@ def screw_parameters(B: Multivector) -> Screw:
     >>> import numpy as np
     >>> sp = screw_parameters(rotor_log(rotation([0, 0, 1.0], 0.5)))
     >>> round(float(sp.psi), 12), sp.axis.round(12) + 0.0
-    (0.5, array([ 0.,  0., -1.]))
+    (0.5, array([0., 0., 1.]))
     """
     s, tB, w = bivector_parts(B)
     phi = np.sqrt(np.sum(s * s, axis=-1))
@@ -482,7 +502,7 @@ def screw_parameters(B: Multivector) -> Screw:
     t_par_prime = -sinc(psi / 2)[..., None] * (c[..., None] * t_par
                                                 - sn[..., None] * np.cross(a, t_par))
     P = bivector(s=a)
-    return Screw(psi, P, a, t_perp, t_par, t_par_prime, 2.0 * w)
+    return Screw(psi, P, -a, t_perp, t_par, t_par_prime, 2.0 * w)
 
 
 # ------------------------------------------------------ linear action on R^{4,1}

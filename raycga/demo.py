@@ -1,0 +1,71 @@
+"""``make demo``: render the para-catadioptric demo scenes and validate their line images.
+
+Runs, at 1024 x 1024 on Dr.Jit's LLVM backend:
+
+1. ``lines_shape.xml``: the ``paraboloid`` shape under Mitsuba's ``path``
+   integrator (scale 1), against the shape tolerances (centre and radius
+   0.05 px, mean signed distance 0.015 px);
+2. ``lines_exact.xml``: the ``catadioptric`` sensor (the exact path) with the
+   whole scene at semi-latus rectum 0.01, 1 and 100, against the exact
+   tolerances (centre and radius 0.02 px, mean signed distance 0.005 px);
+3. ``room.xml``: a room whose edges are the lines, through the exact path,
+   against the shape tolerances (its walls are lit, so the lines stand on a
+   noisy background).
+
+Writes ``<out>/<run>.exr``, ``.png`` and ``.json`` per run and
+``<out>/summary.json``; prints each table.  Exits 1 if any line fails.
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+SHAPE_TOL = dict(centre_px=0.05, radius_px=0.05, mean_signed_px=0.015)
+EXACT_TOL = dict(centre_px=0.02, radius_px=0.02, mean_signed_px=0.005)
+
+RUNS = [
+    # (run name, scene file, scene parameters, tolerances)
+    ("lines_shape_l1", "lines_shape.xml", {"scale": 1}, SHAPE_TOL),
+    ("lines_exact_l0.01", "lines_exact.xml", {"scale": 0.01}, EXACT_TOL),
+    ("lines_exact_l1", "lines_exact.xml", {"scale": 1}, EXACT_TOL),
+    ("lines_exact_l100", "lines_exact.xml", {"scale": 100}, EXACT_TOL),
+    ("room_exact_l1", "room.xml", {"scale": 1}, SHAPE_TOL),
+]
+
+
+def default_scenes_dir() -> Path:
+    here = Path(__file__).resolve().parent.parent / "scenes"
+    if not (here / "lines_exact.xml").is_file():
+        raise FileNotFoundError(f"demo scenes not found in {here}: run from a raycga checkout "
+                                "or pass --scenes")
+    return here
+
+
+def run_demo(out: Path, scenes=None, spp: int = 256, resolution=(1024, 1024),
+             variant: str = "llvm_ad_rgb", runs=RUNS) -> int:
+    from . import render as R
+    from .cli import EXIT_FAILED, EXIT_OK, validate_scene
+
+    scenes = Path(scenes) if scenes else default_scenes_dir()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    summary, ok = [], True
+    for name, fname, params, tol in runs:
+        t0 = time.time()
+        exr = out / f"{name}.exr"
+        print(f"\n== {name}: {fname} {params} at {resolution[0]}x{resolution[1]}, {spp} spp, {variant}")
+        run = validate_scene(scenes / fname, spp=spp, resolution=resolution, variant=variant,
+                             params=params, tolerances=tol, save=exr)
+        R.write_png(R.read_exr(exr), exr.with_suffix(".png"))
+        print(run.table(title=name))
+        ok &= run.passed
+        d = run.to_dict(run=name, scene=str(scenes / fname), params=params, spp=spp,
+                        resolution=list(resolution), variant=variant,
+                        seconds=round(time.time() - t0, 2))
+        R._atomic(out / f"{name}.json", lambda tmp, d=d: Path(tmp).write_text(json.dumps(d, indent=2)))
+        summary.append(d)
+    R._atomic(out / "summary.json", lambda tmp: Path(tmp).write_text(json.dumps(summary, indent=2)))
+    print(f"\ndemo: {'all lines within tolerance' if ok else 'SOME LINES FAILED'}; "
+          f"images and tables in {out}/")
+    return EXIT_OK if ok else EXIT_FAILED

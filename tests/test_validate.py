@@ -1,0 +1,173 @@
+"""Tests of the reference renderer and the line-image validator."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from raycga.catadioptric import ParaCatadioptricCamera
+from raycga.reference import render_reference
+from raycga.validate import (Tolerances, format_table, results_to_dict, results_to_json,
+                             validate_line_images)
+
+N = 384
+SEGMENTS = [
+    ([-4.0, 1.0, -0.3], [4.0, 1.0, -0.3]),
+    ([-1.6, -4.0, 0.5], [-1.6, 4.0, 0.5]),
+    ([0.6, -3.0, -1.5], [2.4, 3.0, 1.5]),
+]
+HALF_WIDTH_PX = 1.8
+
+
+def _camera(ell=1.0, shift=(0.0, 0.0)):
+    cam = ParaCatadioptricCamera.centered(1.0, 40.0, 175.0, (N, N))
+    A = cam.A.copy()
+    A[:, 2] += shift
+    return ParaCatadioptricCamera(ell, cam.theta_min, cam.theta_max, cam.to_local, A, cam.resolution)
+
+
+def _lines(cam):
+    """Cylinder radii giving a band of about HALF_WIDTH_PX at the closest point."""
+    out = []
+    for p0, p1 in SEGMENTS:
+        p0, p1 = np.asarray(p0), np.asarray(p1)
+        t = np.clip(-(p0 @ (p1 - p0)) / ((p1 - p0) @ (p1 - p0)), 0, 1)
+        c = p0 + t * (p1 - p0)
+        D = np.linalg.norm(c)
+        lam = cam.scale_px * cam.ell / (1 - c[2] / D)
+        out.append((p0, p1, float(HALF_WIDTH_PX * D / lam)))
+    return out
+
+
+@pytest.fixture(scope="module")
+def scene():
+    cam = _camera()
+    lines = _lines(cam)
+    img = render_reference(cam, [l + (1.0,) for l in lines], spp=8)
+    return cam, lines, img
+
+
+def _judged(res):
+    return [r for r in res if r.centre_radius_judged]
+
+
+def test_reference_adaptive_equals_full():
+    cam = ParaCatadioptricCamera.centered(1.0, 40.0, 175.0, (96, 96))
+    lines = _lines(_camera())
+    cyl = [l + (2.0,) for l in lines]
+    a = render_reference(cam, cyl, spp=3)
+    b = render_reference(cam, cyl, spp=3, adaptive=False)
+    np.testing.assert_array_equal(a, b)
+    assert a.max() == 2.0 and (a > 0).sum() > 50
+
+
+def test_reference_band_on_analytic_circle(scene):
+    """The rendered bands lie on the analytic circles (coarse, independent check)."""
+    cam, lines, img = scene
+    vv, uu = np.nonzero(img > 0.5)
+    d = np.full(uu.size, np.inf)
+    for p0, p1, _ in lines:
+        li = cam.line_image(p0, p1)
+        d = np.minimum(d, np.abs(np.hypot(uu + 0.5 - li.cx, vv + 0.5 - li.cy) - li.r))
+    assert np.max(d) < HALF_WIDTH_PX + 1.0
+
+
+def test_exact_image_passes(scene):
+    cam, lines, img = scene
+    res = validate_line_images(img, cam, lines)
+    assert len(res) == len(lines)
+    assert all(r.status == "pass" for r in res), format_table(res)
+    j = _judged(res)
+    assert len(j) >= 2
+    for r in j:
+        assert abs(r.mean_signed_distance) < 0.005
+        assert r.centre_error < 0.03 and abs(r.radius_error) < 0.03
+        assert r.n_points >= 30 and r.coverage > 0.95
+
+
+def test_noisy_image_passes(scene):
+    cam, lines, img = scene
+    rng = np.random.default_rng(12345)
+    noisy = img + rng.normal(0.0, 0.03, img.shape)
+    res = validate_line_images(noisy, cam, lines)
+    assert all(r.status == "pass" for r in res), format_table(res)
+    for r in _judged(res):
+        assert abs(r.mean_signed_distance) < 0.015
+
+
+def test_rgb_input(scene):
+    cam, lines, img = scene
+    r1 = validate_line_images(img, cam, lines)
+    r3 = validate_line_images(np.repeat(img[..., None], 3, axis=2).astype(np.float32), cam, lines)
+    for a, b in zip(r1, r3):
+        assert a.status == b.status
+        assert a.fit_r == pytest.approx(b.fit_r, abs=1e-4)
+
+
+def test_fails_when_ell_perturbed():
+    nominal = _camera()
+    lines = _lines(nominal)
+    wrong = _camera(ell=1.01)
+    img = render_reference(wrong, [l + (1.0,) for l in lines], spp=4)
+    res = validate_line_images(img, nominal, lines)
+    judged = _judged(res)
+    assert judged and all(r.status == "fail" for r in judged), format_table(res)
+
+
+def test_fails_when_shifted():
+    nominal = _camera()
+    lines = _lines(nominal)
+    shifted = _camera(shift=(0.2, 0.0))
+    img = render_reference(shifted, [l + (1.0,) for l in lines], spp=4)
+    res = validate_line_images(img, nominal, lines)
+    judged = _judged(res)
+    assert judged and all(r.status == "fail" for r in judged), format_table(res)
+    for r in judged:
+        assert r.dx == pytest.approx(0.2, abs=0.05)
+
+
+def test_blank_image_fails(scene):
+    cam, lines, img = scene
+    res = validate_line_images(np.zeros_like(img), cam, lines)
+    assert all(r.status == "fail" for r in res)
+    assert all("not found" in r.reason for r in res)
+
+
+def test_skips_degenerate_and_large(scene):
+    cam, lines, img = scene
+    extra = [([1.0, 2.0, -1.0], [1.0, 2.0, 1.0], 0.01)]
+    res = validate_line_images(img, cam, list(lines) + extra, max_radius_px=80.0)
+    assert res[-1].status == "skipped" and "M_z" in res[-1].reason
+    for r in res[:-1]:
+        if r.analytic_r > 80.0:
+            assert r.status == "skipped" and "max_radius_px" in r.reason
+
+
+def test_tolerances_configurable(scene):
+    cam, lines, img = scene
+    res = validate_line_images(img, cam, lines, tolerances=Tolerances(1e-6, 1e-6, 1e-7))
+    assert all(r.status == "fail" for r in _judged(res))
+
+
+def test_report_formats(scene):
+    cam, lines, img = scene
+    res = validate_line_images(img, cam, lines, keep_points=True)
+    table = format_table(res)
+    assert table.splitlines()[0].startswith("line")
+    assert len(table.splitlines()) == len(res) + 1
+    d = json.loads(results_to_json(res))
+    assert d["all_passed"] and d["n_pass"] == len(res)
+    assert d["lines"][0]["points"] and len(d["lines"][0]["points"][0]) == 2
+    assert set(f.name for f in dataclasses.fields(res[0])) <= set(d["lines"][0]) | {"points"}
+    assert results_to_dict(res)["tolerances"]["centre_px"] == 0.05
+
+
+def test_doctests():
+    import doctest
+    import raycga.reference as ref
+    import raycga.validate as val
+    for m in (ref, val):
+        r = doctest.testmod(m, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE,
+                            extraglobs={"np": np})
+        assert r.failed == 0 and r.attempted > 3
