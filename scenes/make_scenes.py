@@ -127,17 +127,22 @@ def room_xml() -> str:
     """A 8 x 10 x 5 room (floor z = -2, ceiling z = 3) with emissive edges."""
     x0, x1, y0, y1, z0, z1 = -4.0, 4.0, -5.0, 5.0, -2.0, 3.0
     r = 0.025
+    # The emissive edges run along the room's edges, set in by `g` from both
+    # walls so that no wall hides part of a cylinder (a half-hidden band is
+    # not symmetric about its line).
+    g = 0.08
+    a0, a1, b0, b1, c0, c1 = x0 + g, x1 - g, y0 + g, y1 - g, z0 + g, z1 - g
     edges = []
-    for z in (z0, z1):
-        edges += [((x0, y0, z), (x1, y0, z)), ((x0, y1, z), (x1, y1, z)),
-                  ((x0, y0, z), (x0, y1, z)), ((x1, y0, z), (x1, y1, z))]
-    for x in (x0, x1):
-        for y in (y0, y1):
-            edges.append(((x, y, z0), (x, y, z1)))
-    # a door frame in the wall y = y1 and a window in the wall x = x1
-    edges += [((-1.0, y1 - 0.05, z0), (-1.0, y1 - 0.05, 0.2)), ((1.0, y1 - 0.05, z0), (1.0, y1 - 0.05, 0.2)),
-              ((-1.0, y1 - 0.05, 0.2), (1.0, y1 - 0.05, 0.2)),
-              ((x1 - 0.05, -2.0, -0.5), (x1 - 0.05, 2.0, -0.5)), ((x1 - 0.05, -2.0, 1.5), (x1 - 0.05, 2.0, 1.5))]
+    for z in (c0, c1):
+        edges += [((a0, b0, z), (a1, b0, z)), ((a0, b1, z), (a1, b1, z)),
+                  ((a0, b0, z), (a0, b1, z)), ((a1, b0, z), (a1, b1, z))]
+    for x in (a0, a1):
+        for y in (b0, b1):
+            edges.append(((x, y, c0), (x, y, c1)))
+    # a door frame in the wall y = y1 and a window frame in the wall x = x1
+    edges += [((-1.0, b1, c0), (-1.0, b1, 0.2)), ((1.0, b1, c0), (1.0, b1, 0.2)),
+              ((-1.0, b1, 0.2), (1.0, b1, 0.2)),
+              ((a1, -2.0, -0.5), (a1, 2.0, -0.5)), ((a1, -2.0, 1.5), (a1, 2.0, 1.5))]
     out = ['<scene version="3.0.0">', '    <default name="scale" value="1"/>',
            '    <!-- walls: dim diffuse, lit by a ceiling light behind the mirror -->']
     walls = [  # (translate, rotate axis/angle, scale x, scale y)

@@ -30,120 +30,120 @@
         <emitter type="area"><rgb name="radiance" value="6"/></emitter>
     </shape>
     <shape type="cylinder" id="edge_00">
-        <point name="p0" x="-4" y="-5" z="-2"/>
-        <point name="p1" x="4" y="-5" z="-2"/>
+        <point name="p0" x="-3.92" y="-4.92" z="-1.92"/>
+        <point name="p1" x="3.92" y="-4.92" z="-1.92"/>
         <float name="radius" value="0.025"/>
         <transform name="to_world"><scale value="$scale"/></transform>
         <emitter type="area"><rgb name="radiance" value="4"/></emitter>
     </shape>
     <shape type="cylinder" id="edge_01">
-        <point name="p0" x="-4" y="5" z="-2"/>
-        <point name="p1" x="4" y="5" z="-2"/>
+        <point name="p0" x="-3.92" y="4.92" z="-1.92"/>
+        <point name="p1" x="3.92" y="4.92" z="-1.92"/>
         <float name="radius" value="0.025"/>
         <transform name="to_world"><scale value="$scale"/></transform>
         <emitter type="area"><rgb name="radiance" value="4"/></emitter>
     </shape>
     <shape type="cylinder" id="edge_02">
-        <point name="p0" x="-4" y="-5" z="-2"/>
-        <point name="p1" x="-4" y="5" z="-2"/>
+        <point name="p0" x="-3.92" y="-4.92" z="-1.92"/>
+        <point name="p1" x="-3.92" y="4.92" z="-1.92"/>
         <float name="radius" value="0.025"/>
         <transform name="to_world"><scale value="$scale"/></transform>
         <emitter type="area"><rgb name="radiance" value="4"/></emitter>
     </shape>
     <shape type="cylinder" id="edge_03">
-        <point name="p0" x="4" y="-5" z="-2"/>
-        <point name="p1" x="4" y="5" z="-2"/>
+        <point name="p0" x="3.92" y="-4.92" z="-1.92"/>
+        <point name="p1" x="3.92" y="4.92" z="-1.92"/>
         <float name="radius" value="0.025"/>
         <transform name="to_world"><scale value="$scale"/></transform>
         <emitter type="area"><rgb name="radiance" value="4"/></emitter>
     </shape>
     <shape type="cylinder" id="edge_04">
-        <point name="p0" x="-4" y="-5" z="3"/>
-        <point name="p1" x="4" y="-5" z="3"/>
+        <point name="p0" x="-3.92" y="-4.92" z="2.92"/>
+        <point name="p1" x="3.92" y="-4.92" z="2.92"/>
         <float name="radius" value="0.025"/>
         <transform name="to_world"><scale value="$scale"/></transform>
         <emitter type="area"><rgb name="radiance" value="4"/></emitter>
     </shape>
     <shape type="cylinder" id="edge_05">
-        <point name="p0" x="-4" y="5" z="3"/>
-        <point name="p1" x="4" y="5" z="3"/>
+        <point name="p0" x="-3.92" y="4.92" z="2.92"/>
+        <point name="p1" x="3.92" y="4.92" z="2.92"/>
         <float name="radius" value="0.025"/>
         <transform name="to_world"><scale value="$scale"/></transform>
         <emitter type="area"><rgb name="radiance" value="4"/></emitter>
     </shape>
     <shape type="cylinder" id="edge_06">
-        <point name="p0" x="-4" y="-5" z="3"/>
-        <point name="p1" x="-4" y="5" z="3"/>
+        <point name="p0" x="-3.92" y="-4.92" z="2.92"/>
+        <point name="p1" x="-3.92" y="4.92" z="2.92"/>
         <float name="radius" value="0.025"/>
         <transform name="to_world"><scale value="$scale"/></transform>
         <emitter type="area"><rgb name="radiance" value="4"/></emitter>
     </shape>
     <shape type="cylinder" id="edge_07">
-        <point name="p0" x="4" y="-5" z="3"/>
-        <point name="p1" x="4" y="5" z="3"/>
+        <point name="p0" x="3.92" y="-4.92" z="2.92"/>
+        <point name="p1" x="3.92" y="4.92" z="2.92"/>
         <float name="radius" value="0.025"/>
         <transform name="to_world"><scale value="$scale"/></transform>
         <emitter type="area"><rgb name="radiance" value="4"/></emitter>
     </shape>
     <shape type="cylinder" id="edge_08">
-        <point name="p0" x="-4" y="-5" z="-2"/>
-        <point name="p1" x="-4" y="-5" z="3"/>
+        <point name="p0" x="-3.92" y="-4.92" z="-1.92"/>
+        <point name="p1" x="-3.92" y="-4.92" z="2.92"/>
         <float name="radius" value="0.025"/>
         <transform name="to_world"><scale value="$scale"/></transform>
         <emitter type="area"><rgb name="radiance" value="4"/></emitter>
     </shape>
     <shape type="cylinder" id="edge_09">
-        <point name="p0" x="-4" y="5" z="-2"/>
-        <point name="p1" x="-4" y="5" z="3"/>
+        <point name="p0" x="-3.92" y="4.92" z="-1.92"/>
+        <point name="p1" x="-3.92" y="4.92" z="2.92"/>
         <float name="radius" value="0.025"/>
         <transform name="to_world"><scale value="$scale"/></transform>
         <emitter type="area"><rgb name="radiance" value="4"/></emitter>
     </shape>
     <shape type="cylinder" id="edge_10">
-        <point name="p0" x="4" y="-5" z="-2"/>
-        <point name="p1" x="4" y="-5" z="3"/>
+        <point name="p0" x="3.92" y="-4.92" z="-1.92"/>
+        <point name="p1" x="3.92" y="-4.92" z="2.92"/>
         <float name="radius" value="0.025"/>
         <transform name="to_world"><scale value="$scale"/></transform>
         <emitter type="area"><rgb name="radiance" value="4"/></emitter>
     </shape>
     <shape type="cylinder" id="edge_11">
-        <point name="p0" x="4" y="5" z="-2"/>
-        <point name="p1" x="4" y="5" z="3"/>
+        <point name="p0" x="3.92" y="4.92" z="-1.92"/>
+        <point name="p1" x="3.92" y="4.92" z="2.92"/>
         <float name="radius" value="0.025"/>
         <transform name="to_world"><scale value="$scale"/></transform>
         <emitter type="area"><rgb name="radiance" value="4"/></emitter>
     </shape>
     <shape type="cylinder" id="edge_12">
-        <point name="p0" x="-1" y="4.95" z="-2"/>
-        <point name="p1" x="-1" y="4.95" z="0.2"/>
+        <point name="p0" x="-1" y="4.92" z="-1.92"/>
+        <point name="p1" x="-1" y="4.92" z="0.2"/>
         <float name="radius" value="0.025"/>
         <transform name="to_world"><scale value="$scale"/></transform>
         <emitter type="area"><rgb name="radiance" value="4"/></emitter>
     </shape>
     <shape type="cylinder" id="edge_13">
-        <point name="p0" x="1" y="4.95" z="-2"/>
-        <point name="p1" x="1" y="4.95" z="0.2"/>
+        <point name="p0" x="1" y="4.92" z="-1.92"/>
+        <point name="p1" x="1" y="4.92" z="0.2"/>
         <float name="radius" value="0.025"/>
         <transform name="to_world"><scale value="$scale"/></transform>
         <emitter type="area"><rgb name="radiance" value="4"/></emitter>
     </shape>
     <shape type="cylinder" id="edge_14">
-        <point name="p0" x="-1" y="4.95" z="0.2"/>
-        <point name="p1" x="1" y="4.95" z="0.2"/>
+        <point name="p0" x="-1" y="4.92" z="0.2"/>
+        <point name="p1" x="1" y="4.92" z="0.2"/>
         <float name="radius" value="0.025"/>
         <transform name="to_world"><scale value="$scale"/></transform>
         <emitter type="area"><rgb name="radiance" value="4"/></emitter>
     </shape>
     <shape type="cylinder" id="edge_15">
-        <point name="p0" x="3.95" y="-2" z="-0.5"/>
-        <point name="p1" x="3.95" y="2" z="-0.5"/>
+        <point name="p0" x="3.92" y="-2" z="-0.5"/>
+        <point name="p1" x="3.92" y="2" z="-0.5"/>
         <float name="radius" value="0.025"/>
         <transform name="to_world"><scale value="$scale"/></transform>
         <emitter type="area"><rgb name="radiance" value="4"/></emitter>
     </shape>
     <shape type="cylinder" id="edge_16">
-        <point name="p0" x="3.95" y="-2" z="1.5"/>
-        <point name="p1" x="3.95" y="2" z="1.5"/>
+        <point name="p0" x="3.92" y="-2" z="1.5"/>
+        <point name="p1" x="3.92" y="2" z="1.5"/>
         <float name="radius" value="0.025"/>
         <transform name="to_world"><scale value="$scale"/></transform>
         <emitter type="area"><rgb name="radiance" value="4"/></emitter>

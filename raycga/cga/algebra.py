@@ -219,7 +219,8 @@ class Algebra:
         return slice(start, stop)
 
     # --------------------------------------------------------------- products
-    def product(self, a: np.ndarray, b: np.ndarray, kind: str = "gp") -> np.ndarray:
+    def product(self, a: np.ndarray, b: np.ndarray, kind: str = "gp",
+                sparse: bool = True) -> np.ndarray:
         """Bilinear product of component arrays (broadcast over leading axes).
 
         Parameters
@@ -227,6 +228,9 @@ class Algebra:
         a, b : ndarray, shape (..., 2**n)
         kind : {'gp', 'op', 'ip'}
             Geometric, outer, or Hestenes inner product.
+        sparse : bool
+            Skip components that are zero across the whole batch (default);
+            ``False`` visits all ``4**n`` blade pairs (the naive baseline).
 
         Returns
         -------
@@ -236,8 +240,11 @@ class Algebra:
         b = np.asarray(b, dtype=float)
         idx, sign = self._gp_table
         mask = self._masks[kind]
-        nza = np.flatnonzero(np.any(a != 0, axis=tuple(range(a.ndim - 1))))
-        nzb = np.flatnonzero(np.any(b != 0, axis=tuple(range(b.ndim - 1))))
+        if sparse:
+            nza = np.flatnonzero(np.any(a != 0, axis=tuple(range(a.ndim - 1))))
+            nzb = np.flatnonzero(np.any(b != 0, axis=tuple(range(b.ndim - 1))))
+        else:
+            nza = nzb = np.arange(self.n_blades)
         lead = np.broadcast_shapes(a.shape[:-1], b.shape[:-1])
         out = np.zeros(lead + (self.n_blades,))
         if nza.size == 0 or nzb.size == 0:
@@ -327,8 +334,9 @@ class Multivector:
     def __getitem__(self, item) -> "Multivector":
         if not isinstance(item, tuple):
             item = (item,)
-        return Multivector(self.algebra, self.data[item + (Ellipsis, slice(None))]
-                           if Ellipsis not in item else self.data[item])
+        if any(it is Ellipsis for it in item):
+            return Multivector(self.algebra, self.data[item + (slice(None),)])
+        return Multivector(self.algebra, self.data[item + (Ellipsis, slice(None))])
 
     def __len__(self):
         return self.shape[0]

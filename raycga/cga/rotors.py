@@ -530,6 +530,12 @@ def versor_matrix(V: Multivector) -> np.ndarray:
 def apply_to_points(V: Multivector, x, lam: float = 1.0) -> np.ndarray:
     """``down(V up(x) ~V)`` for a batch of Euclidean points, via the 5x5 matrix.
 
+    ``up``, the linear action ``M`` of the versor on R^{4,1} and ``down``
+    are folded into one map of ``(x, x^2, 1)``; when ``V`` fixes the point at
+    infinity (rigid motions, dilations: ``V n ~V`` a multiple of ``n``) the
+    ``x^2`` terms vanish and it is one ``(N, 3) @ (3, 3)`` matmul plus a
+    translation.
+
     Parameters
     ----------
     V : Multivector
@@ -558,9 +564,18 @@ def apply_to_points(V: Multivector, x, lam: float = 1.0) -> np.ndarray:
     bb = np.concatenate([b[..., :3], b[..., 4:5] - b[..., 3:4]], axis=-1)
     cc = np.concatenate([c[..., :3], c[..., 4:5] - c[..., 3:4]], axis=-1)
     if M.ndim == 2:
+        # V n ~V = k n (rigid motions, dilations): n's column is k n, so the
+        # x^2 coefficients b vanish and -Y.n = k: the map is affine.  (With
+        # rounding, |b| ~ 1e-17; exactly zero is the exact answer.)
+        Mn = M[:, 3] + M[:, 4]
+        k = 0.5 * (Mn[3] + Mn[4])
+        if np.all(np.abs(Mn - k * np.array([0, 0, 0, 1.0, 1.0])) <= 1e-13 * np.abs(M).max()):
+            w = cc[3]                               # = 1/k for a normalised versor
+            Y = x @ (rows[:3].T * (lam / w))
+            Y += cc[:3] * (lam / w)
+            return Y
         Y = x @ rows.T
-        if np.any(bb != 0):
-            Y += np.einsum("...i,...i->...", x, x)[..., None] * bb
+        Y += np.einsum("...i,...i->...", x, x)[..., None] * bb
         Y += cc
     else:
         Y = (np.einsum("...ij,...j->...i", rows, x)

@@ -1,0 +1,1256 @@
+"""Tests of raycga's ``paraboloid`` Mitsuba shape (plugins/paraboloid.cpp).
+
+Style: Mitsuba's own ``src/shapes/tests/test_sphere.py`` (one behaviour per
+test, ``mi.load_dict`` everywhere) and pbrt-v4's shape tests (many seeded
+random rays against many seeded random transforms).
+
+Every expected value here is computed independently of the plugin, in float64
+numpy, from the *implicit* description of the surface only:
+
+    f(p) = |p| - l - p_z   (local frame, focus at the origin, axis +z)
+
+f = 0 is x^2 + y^2 = l^2 + 2 l z (the paraboloid), f < 0 inside the bowl (the
+convex region that holds the focus), grad f = p/|p| - e_z points outwards.
+Along any line f(o + t d) is a *convex* function of t (|p| is convex, p_z is
+linear), so a line meets the surface at most twice, with f < 0 in between:
+``ref_roots`` finds the minimiser of f by bisection on the sign of f' and the
+two roots by bisection on either side.  No quadratic formula, no conic
+transform: nothing is shared with the plugin's method (conic.h).
+
+Tolerances.  The plugin works in float32 (si.p, si.n, ... are float32; the
+llvm_ad_* variants compute everything in float32).  Every world-space input
+(ray origin, direction, to_world) is rounded to float32 first and the
+reference uses exactly those rounded values, so the remaining error is the
+plugin's arithmetic: a few dozen float32 roundings of quantities of the size
+of the scene.  Position tolerances are therefore ``K * U * L`` with U = 2^-24
+(float32 unit roundoff), L the scene scale (largest of |ray origin|, |to_world
+translation| and the mirror's world size) and K = 256 (2.5 significant
+bits of margin over the 1-2 dozen roundings).  Where the hit is
+ill-conditioned the bound is divided by the conditioning: |cos| of the
+incidence angle for the ray parameter, |p| for angles; rays whose hit/miss
+status a perturbation of K U L could flip (grazing, at the rim, starting on
+the surface) are "ambiguous" and only checked for NaN-freedom, and the tests
+assert that they are a small minority so that they cannot hide failures.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import raycga  # noqa: F401  (registers the plugins with Mitsuba)
+import mitsuba as mi
+import drjit as dr
+
+U = 2.0 ** -24                 # float32 unit roundoff
+K = 256.0                      # tolerance multiplier, see module docstring
+KA = 32.0                      # perturbation (in U L) for the ambiguity test
+F32 = np.float32
+VARIANTS = ["scalar_rgb", "llvm_ad_rgb"]
+
+
+# ---------------------------------------------------------------------------
+# Variant handling
+# ---------------------------------------------------------------------------
+
+def _variant_usable(v):
+    if v not in mi.variants():
+        return False, f"{v} is not compiled into this Mitsuba"
+    if v.startswith("llvm") and not dr.has_backend(dr.JitBackend.LLVM):
+        return False, "Dr.Jit's LLVM backend could not be initialised"
+    return True, ""
+
+
+@pytest.fixture(params=VARIANTS)
+def variant(request):
+    ok, why = _variant_usable(request.param)
+    if not ok:
+        pytest.skip(why)
+    mi.set_variant(request.param)
+    return request.param
+
+
+def set_variant(v):
+    ok, why = _variant_usable(v)
+    if not ok:
+        pytest.skip(why)
+    mi.set_variant(v)
+
+
+# ---------------------------------------------------------------------------
+# Independent float64 reference (implicit surface only)
+# ---------------------------------------------------------------------------
+
+def f_implicit(p, ell):
+    return np.linalg.norm(p, axis=-1) - ell - p[..., 2]
+
+
+def ref_normal_local(p):
+    """Outward unit normal from grad f = p/|p| - e_z."""
+    g = p / np.linalg.norm(p, axis=-1, keepdims=True)
+    g[..., 2] -= 1.0
+    return g / np.linalg.norm(g, axis=-1, keepdims=True)
+
+
+def polar_angle_deg(p):
+    return np.degrees(np.arctan2(np.hypot(p[..., 0], p[..., 1]), p[..., 2]))
+
+
+def ref_roots(o, d, ell, iters=160):
+    """Both roots t1 <= t2 of f(o + t d) = 0 (NaN where absent) and min f.
+
+    f is convex in t: bisection on the sign of f' gives its minimiser t*;
+    if f(t*) <= 0 there is one root on each side of t* (unless f never
+    becomes positive on that side, e.g. for a ray going up the axis).
+    """
+    o = np.asarray(o, np.float64)
+    d = np.asarray(d, np.float64)
+
+    def f(t):
+        return f_implicit(o + t[:, None] * d, ell)
+
+    def fprime(t):
+        p = o + t[:, None] * d
+        r = np.linalg.norm(p, axis=1)
+        dot = np.einsum("ij,ij->i", p, d)
+        return np.where(r > 0, dot / np.where(r > 0, r, 1.0), 0.0) - d[:, 2]
+
+    T = 1e7 * (np.linalg.norm(o, axis=1) + ell) / np.linalg.norm(d, axis=1)
+    lo, hi = -T.copy(), T.copy()
+    for _ in range(iters):
+        m = 0.5 * (lo + hi)
+        up = fprime(m) > 0
+        hi = np.where(up, m, hi)
+        lo = np.where(up, lo, m)
+    ts = 0.5 * (lo + hi)
+    fmin = f(ts)
+
+    def bisect(a, b):
+        fa = f(a)
+        for _ in range(iters):
+            m = 0.5 * (a + b)
+            fm = f(m)
+            same = (fm > 0) == (fa > 0)
+            a, fa = np.where(same, m, a), np.where(same, fm, fa)
+            b = np.where(same, b, m)
+        return 0.5 * (a + b)
+
+    t1, t2 = bisect(ts, -4 * T), bisect(ts, 4 * T)
+    ok1 = (fmin <= 0) & (f(-4 * T) > 0)
+    ok2 = (fmin <= 0) & (f(4 * T) > 0)
+    return np.where(ok1, t1, np.nan), np.where(ok2, t2, np.nan), fmin
+
+
+def ref_intersect(o, d, ell, tmin, tmax, margin, maxt=np.inf):
+    """Reference first hit of the patch theta in [tmin, tmax] (degrees).
+
+    o, d: local-frame rays (float64).  ``margin``: local-frame length (per
+    ray or scalar) by which the plugin's float32 geometry may be off; rays
+    whose answer a perturbation of that size could change are flagged
+    ``ambiguous``.  Returns dict(hit, t, p, n, theta, cos_inc, ambiguous).
+    """
+    o = np.asarray(o, np.float64)
+    d = np.asarray(d, np.float64)
+    N = len(o)
+    margin = np.broadcast_to(np.asarray(margin, np.float64), (N,))
+    dn = np.linalg.norm(d, axis=1)
+    t1, t2, fmin = ref_roots(o, d, ell)
+    hit = np.zeros(N, bool)
+    t = np.full(N, np.inf)
+    amb = np.abs(fmin) < 4 * margin             # grazing: nearly tangent
+    full = tmax >= 180.0
+    for tr in (t1, t2):                          # in increasing order of t
+        has = ~np.isnan(tr)
+        trc = np.where(has, tr, 0.0)
+        p = o + trc[:, None] * d
+        th = polar_angle_deg(p)
+        pn = np.maximum(np.linalg.norm(p, axis=1), 1e-300)
+        cos_inc = np.abs(np.einsum("ij,ij->i", ref_normal_local(p), d)) / dn
+        cos_c = np.maximum(cos_inc, 1e-12)
+        dth = np.degrees(4 * margin / (cos_c * pn))   # angular uncertainty
+        dtt = 4 * margin / (cos_c * dn)               # uncertainty in t
+        inside = (th >= tmin) & (th <= tmax)
+        near_edge = (np.abs(th - tmin) < dth) | ((not full) & (np.abs(th - tmax) < dth))
+        near_t0 = np.abs(trc) < dtt
+        near_maxt = np.abs(trc - maxt) < dtt
+        cand = has & ~hit
+        amb |= cand & (near_edge | near_t0 | near_maxt) & (trc > -dtt)
+        take = cand & inside & (trc > 0) & (trc <= maxt)
+        hit |= take
+        t = np.where(take, trc, t)
+    p = np.where(hit[:, None], o + np.where(hit, t, 0)[:, None] * d, np.nan)
+    n = np.where(hit[:, None], ref_normal_local(np.where(hit[:, None], p, 1.0)), np.nan)
+    cos_inc = np.abs(np.einsum("ij,ij->i", np.nan_to_num(n), d)) / dn
+    amb |= hit & (cos_inc < 1e-3)
+    return dict(hit=hit, t=t, p=p, n=n, theta=polar_angle_deg(p), cos_inc=cos_inc,
+                ambiguous=amb)
+
+
+def surface_point_local(ell, phi, theta):
+    """p(phi, theta) = l / (1 - cos theta) (sin t cos f, sin t sin f, cos t)."""
+    phi, theta = np.asarray(phi, np.float64), np.asarray(theta, np.float64)
+    r = ell / (1.0 - np.cos(theta))
+    return r[..., None] * np.stack([np.sin(theta) * np.cos(phi),
+                                    np.sin(theta) * np.sin(phi), np.cos(theta)], -1)
+
+
+def uv_to_angles(u, v, tmin, tmax):
+    return 2 * np.pi * np.asarray(u), np.radians(tmin + np.asarray(v) * (tmax - tmin))
+
+
+def param_point(ell, u, v, tmin, tmax):
+    return surface_point_local(ell, *uv_to_angles(u, v, tmin, tmax))
+
+
+def param_normal(ell, u, v, tmin, tmax):
+    return ref_normal_local(param_point(ell, u, v, tmin, tmax))
+
+
+def central_fd(fun, u, v, h=1e-6):
+    """Central differences of fun(u, v) (float64) in u and in v."""
+    return ((fun(u + h, v) - fun(u - h, v)) / (2 * h),
+            (fun(u, v + h) - fun(u, v - h)) / (2 * h))
+
+
+def rim_radius(ell, theta_deg):
+    """Distance from the axis of the circle of polar angle theta: l cot(theta/2)."""
+    return ell / np.tan(np.radians(theta_deg) / 2)
+
+
+# ---------------------------------------------------------------------------
+# Transforms, shapes, tracing
+# ---------------------------------------------------------------------------
+
+class Xform:
+    """to_world = [s R | T], stored as the float32-rounded matrix that Mitsuba
+    actually receives, with its exact float64 inverse."""
+
+    def __init__(self, R=np.eye(3), s=1.0, T=(0.0, 0.0, 0.0)):
+        M = np.eye(4)
+        M[:3, :3] = s * np.asarray(R, np.float64)
+        M[:3, 3] = T
+        self.M = M.astype(F32).astype(np.float64)
+        self.Minv = np.linalg.inv(self.M)
+        self.s = float(np.cbrt(np.linalg.det(self.M[:3, :3])))
+        self.R = self.M[:3, :3] / self.s
+        self.T = self.M[:3, 3].copy()
+
+    @staticmethod
+    def random(rng, scale_range=(0.01, 100.0), trans=5.0):
+        R = Rotation.random(random_state=rng).as_matrix()
+        s = 10 ** rng.uniform(np.log10(scale_range[0]), np.log10(scale_range[1]))
+        T = rng.uniform(-trans, trans, 3) * s
+        return Xform(R, s, T)
+
+    def mi(self):
+        return mi.ScalarTransform4f(self.M.tolist())
+
+    def point(self, p):
+        return p @ self.M[:3, :3].T + self.M[:3, 3]
+
+    def vector(self, v):
+        return v @ self.M[:3, :3].T
+
+    def normal(self, n):
+        return n @ self.R.T
+
+    def inv_point(self, p):
+        return p @ self.Minv[:3, :3].T + self.Minv[:3, 3]
+
+    def inv_vector(self, v):
+        return v @ self.Minv[:3, :3].T
+
+
+def f32(a):
+    return np.asarray(a, np.float64).astype(F32).astype(np.float64)
+
+
+def normalize(v):
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def paraboloid(ell=1.0, tmin=45.0, tmax=180.0, xf=None, **kw):
+    d = {"type": "paraboloid", "semi_latus_rectum": ell, "theta_min": tmin,
+         "theta_max": tmax}
+    if xf is not None:
+        d["to_world"] = xf.mi()
+    d.update(kw)
+    return mi.load_dict(d)
+
+
+def all_flags():
+    """Everything, normal derivatives included (RayFlags.All leaves them out)."""
+    return mi.RayFlags.All | mi.RayFlags.dNSdUV | mi.RayFlags.dNGdUV
+
+
+def intersect(obj, ray):
+    """ray_intersect with all_flags() for a shape or a scene."""
+    if isinstance(obj, mi.Scene):
+        return obj.ray_intersect(ray, int(all_flags()), False)
+    return obj.ray_intersect(ray, all_flags())
+
+
+FIELDS = ("t", "p", "n", "sh_n", "uv", "dp_du", "dp_dv", "dn_du", "dn_dv")
+
+
+def trace(obj, o, d, maxt=None):
+    """Intersect world rays (N,3 arrays) with a shape or scene in the current
+    variant; returns a dict of float64 numpy arrays (and 'valid')."""
+    o = np.asarray(o, np.float64)
+    d = np.asarray(d, np.float64)
+    N = len(o)
+    mt = np.full(N, np.inf) if maxt is None else np.broadcast_to(maxt, (N,)).astype(np.float64)
+    if mi.variant().startswith("scalar"):
+        out = {k: np.empty((N, 3)) for k in ("p", "n", "sh_n", "dp_du", "dp_dv", "dn_du", "dn_dv")}
+        out["t"], out["uv"], out["valid"] = np.empty(N), np.empty((N, 2)), np.empty(N, bool)
+        for i in range(N):
+            ray = mi.Ray3f(mi.Point3f(*o[i]), mi.Vector3f(*d[i]))
+            if np.isfinite(mt[i]):
+                ray.maxt = float(mt[i])
+            si = intersect(obj, ray)
+            out["valid"][i] = si.is_valid()
+            out["t"][i] = si.t
+            out["p"][i], out["n"][i], out["sh_n"][i] = si.p, si.n, si.sh_frame.n
+            out["uv"][i] = si.uv
+            out["dp_du"][i], out["dp_dv"][i] = si.dp_du, si.dp_dv
+            out["dn_du"][i], out["dn_dv"][i] = si.dn_du, si.dn_dv
+        return out
+    ray = mi.Ray3f(mi.Point3f(np.ascontiguousarray(o.T, F32)),
+                   mi.Vector3f(np.ascontiguousarray(d.T, F32)))
+    if maxt is not None:
+        ray.maxt = mi.Float(np.where(np.isfinite(mt), mt, np.finfo(F32).max).astype(F32))
+    si = intersect(obj, ray)
+    g = lambda a: np.array(a, np.float64).T  # noqa: E731
+    return dict(valid=np.array(si.is_valid()), t=np.array(si.t, np.float64),
+                p=g(si.p), n=g(si.n), sh_n=g(si.sh_frame.n), uv=g(si.uv),
+                dp_du=g(si.dp_du), dp_dv=g(si.dp_dv), dn_du=g(si.dn_du), dn_dv=g(si.dn_dv))
+
+
+def trace_valid_only(obj, o, d):
+    """ray_test and ray_intersect_preliminary validity/t (current variant)."""
+    o, d = np.asarray(o), np.asarray(d)
+    if mi.variant().startswith("scalar"):
+        test = np.empty(len(o), bool)
+        pt = np.empty(len(o))
+        for i in range(len(o)):
+            ray = mi.Ray3f(mi.Point3f(*o[i]), mi.Vector3f(*d[i]))
+            test[i] = obj.ray_test(ray)
+            pt[i] = obj.ray_intersect_preliminary(ray).t
+        return test, pt
+    ray = mi.Ray3f(mi.Point3f(np.ascontiguousarray(o.T, F32)),
+                   mi.Vector3f(np.ascontiguousarray(d.T, F32)))
+    return np.array(obj.ray_test(ray)), np.array(obj.ray_intersect_preliminary(ray).t, np.float64)
+
+
+def assert_finite_hits(out, what=""):
+    """No NaN/Inf anywhere in the interaction of a valid hit."""
+    v = out["valid"]
+    for k in FIELDS:
+        a = out[k][v]
+        bad = ~np.isfinite(a)
+        if bad.ndim > 1:
+            bad = bad.any(axis=1)
+        assert not bad.any(), f"{what}: non-finite si.{k} for {bad.sum()} valid hits"
+
+
+def angdiff(a, b):
+    """|a - b| on the circle of circumference 1 (for u = phi / 2 pi)."""
+    x = np.abs(a - b) % 1.0
+    return np.minimum(x, 1.0 - x)
+
+
+# ---------------------------------------------------------------------------
+# Random rays in the local frame (in units of l), with known categories
+# ---------------------------------------------------------------------------
+
+def random_local_rays(rng, n_per, tmin, tmax):
+    """Returns (o, d, category) in the unit local frame (l = 1)."""
+    O, D, C = [], [], []
+
+    def unit(k):
+        return normalize(rng.normal(size=(k, 3)))
+
+    k = n_per
+    # 0: aimed at points of the surface slightly beyond the patch, from anywhere
+    th = np.radians(rng.uniform(max(tmin - 10, 0.5), min(tmax + 10, 180), k))
+    tgt = surface_point_local(1.0, rng.uniform(0, 2 * np.pi, k), th)
+    dd = unit(k)
+    O.append(tgt - rng.uniform(0.05, 10, k)[:, None] * dd); D.append(dd)
+    # 1: uniformly random origins and directions
+    O.append(rng.uniform(-5, 5, (k, 3))); D.append(unit(k))
+    # 2: parallel to the axis, both ways (pbrt-v3's paraboloid misses these)
+    rim = rim_radius(1.0, tmin)
+    xy = rng.uniform(-1.2 * rim, 1.2 * rim, (k, 2))
+    O.append(np.column_stack([xy, rng.uniform(-10, 10, k)]))
+    D.append(np.column_stack([np.zeros((k, 2)), rng.choice([-1.0, 1.0], k)]))
+    # 3: through the focus, from outside and from inside
+    oo = rng.uniform(-5, 5, (k, 3))
+    O.append(oo); D.append(-normalize(oo) * rng.choice([-1.0, 1.0], k)[:, None])
+    # 4: from inside the bowl (concave side), near the focus
+    O.append(rng.uniform(-0.4, 0.4, (k, 3))); D.append(unit(k))
+    o = np.concatenate(O)
+    return o, np.concatenate(D), np.repeat(np.arange(5), k)
+
+
+def world_rays(xf, ell, o_loc, d_loc):
+    """Local rays (units of l) -> float32-exact world rays (unit directions)."""
+    ow = f32(xf.point(o_loc * ell))
+    dw = f32(normalize(xf.vector(d_loc)))
+    return ow, dw
+
+
+def scene_scale(xf, ell, tmin, ow):
+    size = xf.s * ell * np.linalg.norm(surface_point_local(1.0, 0.0, np.radians(tmin)))
+    return max(np.abs(xf.T).max(), np.abs(ow).max(), size)
+
+
+def check_against_reference(out, ref, xf, ell, tmin, tmax, L, ow, dw, what,
+                            check_derivs=True):
+    """Compares a traced batch with the independent reference."""
+    amb = ref["ambiguous"]
+    sure = ~amb
+    assert amb.mean() < 0.05, f"{what}: too many ambiguous rays ({amb.sum()})"
+    # hit / miss
+    wrong = sure & (out["valid"] != ref["hit"])
+    if wrong.any():
+        i = np.nonzero(wrong)[0][0]
+        pytest.fail(f"{what}: {wrong.sum()} hit/miss disagreements; e.g. ray o={ow[i]} "
+                    f"d={dw[i]}: plugin valid={out['valid'][i]} t={out['t'][i]}, "
+                    f"reference hit={ref['hit'][i]} t={ref['t'][i]}")
+    miss = sure & ~ref["hit"]
+    assert np.all(np.isinf(out["t"][miss])), f"{what}: a miss with finite t"
+    assert_finite_hits(out, what)
+    both = sure & ref["hit"]
+    tol_p = K * U * L / np.maximum(ref["cos_inc"][both], 1e-3) + K * U * L
+    # ray parameter and hit point (world space)
+    p_ref = ow[both] + ref["t"][both, None] * dw[both]
+    err_t = np.abs(out["t"][both] - ref["t"][both])
+    assert np.all(err_t <= tol_p), \
+        f"{what}: t error up to {np.max(err_t / (U * L)):.0f} U*L"
+    err_p = np.linalg.norm(out["p"][both] - p_ref, axis=1)
+    assert np.all(err_p <= tol_p), \
+        f"{what}: hit point error up to {np.max(err_p / (U * L)):.0f} U*L"
+    # the plugin's point lies on the surface (better than along the ray)
+    p_loc = xf.inv_point(out["p"][both])
+    on = np.abs(f_implicit(p_loc, ell)) * xf.s
+    assert np.all(on <= 4 * K * U * L), f"{what}: si.p off the surface"
+    # normal
+    n_ref = xf.normal(ref["n"][both])
+    tol_n = K * U * (1 + tol_p / (K * U * xf.s * ell))
+    err_n = np.linalg.norm(out["n"][both] - n_ref, axis=1)
+    assert np.all(err_n <= tol_n), f"{what}: normal error up to {err_n.max():.2e}"
+    assert np.allclose(out["sh_n"][both], out["n"][both], atol=4 * U)
+    assert np.allclose(np.linalg.norm(out["n"][both], axis=1), 1.0, atol=16 * U)
+    # uv = (phi / 2 pi, (theta - theta_min) / (theta_max - theta_min))
+    q = ref["p"][both]
+    rho = np.hypot(q[:, 0], q[:, 1])
+    u_ref = (np.arctan2(q[:, 1], q[:, 0]) / (2 * np.pi)) % 1.0
+    v_ref = (ref["theta"][both] - tmin) / (tmax - tmin)
+    tol_ang = tol_p / (xf.s * np.maximum(rho, 1e-30))         # radians in phi
+    ok_u = rho * xf.s > 1e-3 * L                              # phi well defined
+    err_u = angdiff(out["uv"][both, 0], u_ref)
+    assert np.all((err_u <= tol_ang / (2 * np.pi) + 4 * U) | ~ok_u), f"{what}: u error"
+    tol_v = tol_p / (xf.s * np.linalg.norm(q, axis=1)) / np.radians(tmax - tmin) + 4 * U
+    err_v = np.abs(out["uv"][both, 1] - v_ref)
+    assert np.all(err_v <= tol_v), f"{what}: v error up to {err_v.max():.2e}"
+    assert np.all((out["uv"][both] >= -4 * U) & (out["uv"][both] <= 1 + 4 * U))
+    if not check_derivs:
+        return
+    # derivatives against central differences of the float64 parameterisation
+    uu, vv = u_ref, v_ref
+    dpu, dpv = central_fd(lambda a, b: param_point(ell, a, b, tmin, tmax), uu, vv)
+    dnu, dnv = central_fd(lambda a, b: param_normal(ell, a, b, tmin, tmax), uu, vv)
+    rel = tol_p / (xf.s * ell) + K * U + 1e-6                 # relative tolerances
+    for name, ref_loc, world in (("dp_du", dpu, xf.vector), ("dp_dv", dpv, xf.vector),
+                                 ("dn_du", dnu, xf.normal), ("dn_dv", dnv, xf.normal)):
+        r = world(ref_loc)
+        scale = np.maximum(np.linalg.norm(r, axis=1),
+                           np.linalg.norm(world(dpv if name[1] == "p" else dnv), axis=1))
+        err = np.linalg.norm(out[name][both] - r, axis=1)
+        okm = ok_u if name.endswith("du") else np.ones_like(ok_u)
+        bad = (err > 8 * rel * scale) & okm
+        assert not bad.any(), \
+            f"{what}: si.{name} error up to {np.max(err[okm] / scale[okm]):.2e} (relative)"
+
+
+# ---------------------------------------------------------------------------
+# 0. Creation, parameters, import order
+# ---------------------------------------------------------------------------
+
+def test00_import_order_both_ways():
+    """`import raycga` works before and after `import mitsuba`: load_dict
+    returns a real mi.Shape and Mitsuba's C++ exceptions stay catchable
+    (a C++ runtime loaded with RTLD_GLOBAL breaks both)."""
+    code = r"""
+import sys
+{imports}
+mi.set_variant('scalar_rgb')
+s = mi.load_dict({{'type': 'paraboloid'}})
+assert isinstance(s, mi.Shape), type(s)
+assert s.bbox().valid()
+try:
+    mi.load_dict({{'type': 'paraboloid', 'semi_latus_rectum': -1.0}})
+except RuntimeError as e:
+    assert 'semi_latus_rectum' in str(e), str(e)
+else:
+    sys.exit('no error raised')
+print('OK')
+"""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(
+        [os.path.dirname(os.path.dirname(raycga.__file__))] +
+        ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    for imports in ("import raycga\nimport mitsuba as mi",
+                    "import mitsuba as mi\nimport raycga"):
+        r = subprocess.run([sys.executable, "-c", code.format(imports=imports)],
+                           capture_output=True, text=True, env=env, timeout=120)
+        assert r.returncode == 0 and "OK" in r.stdout, \
+            f"with {imports!r}: rc={r.returncode}\n{r.stdout}\n{r.stderr[-2000:]}"
+
+
+def test01_create_and_traverse(variant):
+    s = paraboloid()
+    assert isinstance(s, mi.Shape)
+    assert s.primitive_count() == 1
+    assert not s.is_emitter() and not s.is_sensor()
+    assert not s.has_flipped_normals()
+    assert paraboloid(flip_normals=True).has_flipped_normals()
+    p = mi.traverse(paraboloid(2.5, 30.0, 150.0))
+    expected = {"eccentricity": 1.0, "semi_latus_rectum": 2.5, "theta_min": 30.0,
+                "theta_max": 150.0}
+    for k, v in expected.items():
+        assert k in p.keys(), k
+        assert p[k] == pytest.approx(v), k
+        assert p.flags(k) & int(mi.ParamFlags.ReadOnly), f"{k} should be read-only"
+        with pytest.raises(Exception, match="Read-Only"):
+            p[k] = v + 1.0
+    # defaults: l = 1, theta in [45, 180]
+    p = mi.traverse(mi.load_dict({"type": "paraboloid"}))
+    assert (p["semi_latus_rectum"], p["theta_min"], p["theta_max"]) == (1.0, 45.0, 180.0)
+
+
+def test02_defaults_geometry(variant):
+    """The default shape: focus at the origin, vertex (0, 0, -1/2), rim at
+    theta = 45 deg, i.e. radius cot(22.5 deg) = 1 + sqrt 2 at z = (r^2-1)/2."""
+    s = mi.load_dict({"type": "paraboloid"})
+    rim = 1 + np.sqrt(2)
+    o = np.array([[0, 0, -5.0], [0.999 * rim, 0, -5], [1.001 * rim, 0, -5], [0, 0, 5.0]])
+    d = np.array([[0, 0, 1.0], [0, 0, 1], [0, 0, 1], [0, 0, -1]])
+    out = trace(s, o, d)
+    assert list(out["valid"]) == [True, True, False, True]
+    assert out["t"][0] == pytest.approx(4.5, abs=1e-6)
+    assert out["t"][3] == pytest.approx(5.5, abs=1e-6)
+    z = ((0.999 * rim) ** 2 - 1) / 2
+    assert out["p"][1] == pytest.approx([0.999 * rim, 0, z], abs=1e-5)
+
+
+# ---------------------------------------------------------------------------
+# 1. Random rays x random transforms against the independent reference
+# ---------------------------------------------------------------------------
+
+N_TRIALS = 8
+N_PER_CAT = 250
+
+
+def random_trial(seed):
+    rng = np.random.default_rng(seed)
+    ell = 10 ** rng.uniform(-1, 1)
+    tmin = rng.uniform(5, 80)
+    tmax = 180.0 if seed % 2 == 0 else rng.uniform(tmin + 15, 179)
+    xf = Xform.random(rng)
+    o_loc, d_loc, cat = random_local_rays(rng, N_PER_CAT, tmin, tmax)
+    ow, dw = world_rays(xf, ell, o_loc, d_loc)
+    L = scene_scale(xf, ell, tmin, ow)
+    ou, du = xf.inv_point(ow), xf.inv_vector(dw)
+    ref = ref_intersect(ou, du, ell, tmin, tmax, margin=KA * U * L / xf.s)
+    return dict(ell=ell, tmin=tmin, tmax=tmax, xf=xf, ow=ow, dw=dw, L=L, ref=ref, cat=cat)
+
+
+@pytest.mark.parametrize("seed", range(N_TRIALS))
+def test03_random_rays_random_transforms(variant, seed):
+    tr = random_trial(seed)
+    ref = tr["ref"]
+    # every category must contribute hits and misses, or the test is too weak
+    for c in range(5):
+        m = (tr["cat"] == c) & ~ref["ambiguous"]
+        assert ref["hit"][m].any(), f"category {c} has no hit"
+        if c != 4:
+            assert (~ref["hit"][m]).any(), f"category {c} has no miss"
+    shape = paraboloid(tr["ell"], tr["tmin"], tr["tmax"], tr["xf"])
+    what = (f"{variant} seed={seed} l={tr['ell']:.3g} theta=[{tr['tmin']:.2f}, "
+            f"{tr['tmax']:.2f}] scale={tr['xf'].s:.3g}")
+    out = trace(shape, tr["ow"], tr["dw"])
+    check_against_reference(out, ref, tr["xf"], tr["ell"], tr["tmin"], tr["tmax"],
+                            tr["L"], tr["ow"], tr["dw"], what)
+    # ray_test / ray_intersect_preliminary agree with ray_intersect
+    test, pt = trace_valid_only(shape, tr["ow"], tr["dw"])
+    assert np.array_equal(test, out["valid"])
+    assert np.allclose(pt[out["valid"]], out["t"][out["valid"]], rtol=4 * U, atol=0)
+    # the same shape inside a scene (Embree's user geometry path and its bbox cull)
+    scene = mi.load_dict({"type": "scene", "s": {
+        "type": "paraboloid", "semi_latus_rectum": tr["ell"], "theta_min": tr["tmin"],
+        "theta_max": tr["tmax"], "to_world": tr["xf"].mi()}})
+    out_s = trace(scene, tr["ow"], tr["dw"])
+    check_against_reference(out_s, ref, tr["xf"], tr["ell"], tr["tmin"], tr["tmax"],
+                            tr["L"], tr["ow"], tr["dw"], what + " (scene)", check_derivs=False)
+
+
+def test04_far_away_rays(variant):
+    """Rays from 10^3..10^4 mirror sizes away (camera far from a small mirror):
+    errors stay within float32 of the origin's magnitude."""
+    rng = np.random.default_rng(123)
+    ell, tmin, tmax = 0.3, 30.0, 180.0
+    xf = Xform.random(rng, scale_range=(0.1, 10))
+    k = 600
+    th = np.radians(rng.uniform(tmin + 1, 179, k))
+    tgt = surface_point_local(1.0, rng.uniform(0, 2 * np.pi, k), th)
+    dd = normalize(rng.normal(size=(k, 3)))
+    n_loc = ref_normal_local(tgt)
+    dd = np.where((np.einsum("ij,ij->i", dd, n_loc) > 0)[:, None], -dd, dd)  # from outside
+    o_loc = tgt - (10 ** rng.uniform(3, 4, k))[:, None] * dd
+    ow, dw = world_rays(xf, ell, o_loc, dd)
+    L = scene_scale(xf, ell, tmin, ow)
+    ref = ref_intersect(xf.inv_point(ow), xf.inv_vector(dw), ell, tmin, tmax, KA * U * L / xf.s)
+    out = trace(paraboloid(ell, tmin, tmax, xf), ow, dw)
+    check_against_reference(out, ref, xf, ell, tmin, tmax, L, ow, dw, f"{variant} far",
+                            check_derivs=False)
+
+
+# ---------------------------------------------------------------------------
+# 2. Parameterisation: normals and derivatives against finite differences
+# ---------------------------------------------------------------------------
+
+def focus_rays(xf, ell, u, v, tmin, tmax):
+    """World rays from the focus along the direction of p(u, v): they hit
+    exactly p(u, v) (the polar angle of a point seen from the focus is its
+    theta)."""
+    phi, th = uv_to_angles(u, v, tmin, tmax)
+    d_loc = np.stack([np.sin(th) * np.cos(phi), np.sin(th) * np.sin(phi), np.cos(th)], -1)
+    o = f32(np.broadcast_to(xf.T, d_loc.shape))
+    return o, f32(normalize(xf.vector(d_loc)))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test05_parameterization_and_derivatives(variant, seed):
+    rng = np.random.default_rng(100 + seed)
+    ell = 10 ** rng.uniform(-0.5, 0.5)
+    tmin, tmax = [(45.0, 180.0), (20.0, 120.0), (60.0, 170.0)][seed]
+    xf = Xform.random(rng, scale_range=(0.1, 10), trans=2.0)
+    shape = paraboloid(ell, tmin, tmax, xf)
+    try:
+        shape.eval_parameterization(mi.Point2f(0.5, 0.5))
+        have_eval = True
+    except RuntimeError:
+        have_eval = False   # not implemented by the plugin: rays from the focus instead
+    uu, vv = np.meshgrid(np.linspace(0.03, 0.97, 9), np.linspace(0.05, 0.95, 7))
+    uu, vv = uu.ravel(), vv.ravel()
+    h = 1e-3
+    U5 = np.concatenate([uu, uu + h, uu - h, uu, uu])
+    V5 = np.concatenate([vv, vv, vv, vv + h, vv - h])
+    o, d = focus_rays(xf, ell, U5, V5, tmin, tmax)
+    out = trace(shape, o, d)
+    assert out["valid"].all(), "a ray from the focus towards p(u, v) missed"
+    assert_finite_hits(out, variant)
+    n = len(uu)
+    sl = [slice(i * n, (i + 1) * n) for i in range(5)]
+    L = max(np.abs(xf.T).max(), xf.s * ell * rim_radius(1.0, tmin) * 2)
+    # hit points are p(u, v), and si.uv is (u, v)
+    p_ref = xf.point(param_point(ell, U5, V5, tmin, tmax))
+    assert np.max(np.linalg.norm(out["p"] - p_ref, axis=1)) <= K * U * L
+    assert np.all(angdiff(out["uv"][:, 0], U5) <= 1e-5)
+    assert np.allclose(out["uv"][:, 1], V5, atol=1e-5)
+    # analytic normal of the implicit surface
+    n_ref = xf.normal(param_normal(ell, uu, vv, tmin, tmax))
+    assert np.allclose(out["n"][sl[0]], n_ref, atol=1e-5)
+    # orientation: outwards = away from the focus = along these rays
+    assert np.all(np.einsum("ij,ij->i", out["n"][sl[0]], d[sl[0]]) > 0)
+    # derivatives against central differences of the float64 parameterisation
+    dpu, dpv = central_fd(lambda a, b: param_point(ell, a, b, tmin, tmax), uu, vv)
+    dnu, dnv = central_fd(lambda a, b: param_normal(ell, a, b, tmin, tmax), uu, vv)
+    for name, r in (("dp_du", xf.vector(dpu)), ("dp_dv", xf.vector(dpv)),
+                    ("dn_du", xf.normal(dnu)), ("dn_dv", xf.normal(dnv))):
+        got = out[name][sl[0]]
+        err = np.linalg.norm(got - r, axis=1) / np.linalg.norm(r, axis=1)
+        assert err.max() < 1e-4, f"{name}: relative error {err.max():.2e}"
+    # ... and against central differences of the plugin's own hits
+    for name, key, a, b in (("dp_du", "p", 1, 2), ("dp_dv", "p", 3, 4),
+                            ("dn_du", "n", 1, 2), ("dn_dv", "n", 3, 4)):
+        fd = (out[key][sl[a]] - out[key][sl[b]]) / (2 * h)
+        got = out[name][sl[0]]
+        err = np.linalg.norm(got - fd, axis=1) / np.linalg.norm(got, axis=1)
+        assert err.max() < 2e-3, f"{name} vs FD of si.{key}: relative error {err.max():.2e}"
+    # the normal is orthogonal to the tangents and to its own derivatives
+    nn = out["n"][sl[0]]
+    for name in ("dp_du", "dp_dv"):
+        t = out[name][sl[0]]
+        c = np.abs(np.einsum("ij,ij->i", nn, t)) / np.linalg.norm(t, axis=1)
+        assert c.max() < 1e-5, f"n . {name} / |{name}| = {c.max():.2e}"
+    for name in ("dn_du", "dn_dv"):
+        c = np.abs(np.einsum("ij,ij->i", nn, out[name][sl[0]]))
+        assert c.max() < 1e-5
+    cr = np.cross(out["dp_du"][sl[0]], out["dp_dv"][sl[0]])
+    assert np.allclose(np.abs(np.einsum("ij,ij->i", normalize(cr), nn)), 1, atol=1e-5)
+    if have_eval:   # if eval_parameterization ever gets implemented, it must agree
+        for i in range(0, n, 7):
+            si = shape.eval_parameterization(mi.Point2f(uu[i], vv[i]))
+            assert np.allclose(np.array(si.p).ravel(), p_ref[i], atol=K * U * L)
+
+
+def test06_flip_normals(variant):
+    rng = np.random.default_rng(7)
+    xf = Xform.random(rng, scale_range=(0.5, 2))
+    ell, tmin, tmax = 1.3, 40.0, 170.0
+    uu, vv = rng.uniform(0.05, 0.95, 50), rng.uniform(0.05, 0.95, 50)
+    o, d = focus_rays(xf, ell, uu, vv, tmin, tmax)
+    a = trace(paraboloid(ell, tmin, tmax, xf), o, d)
+    b = trace(paraboloid(ell, tmin, tmax, xf, flip_normals=True), o, d)
+    assert a["valid"].all() and b["valid"].all()
+    for k in ("t", "p", "uv", "dp_du", "dp_dv"):
+        assert np.allclose(a[k], b[k], rtol=0, atol=1e-6 * max(1, np.abs(a[k]).max())), k
+    for k in ("n", "sh_n", "dn_du", "dn_dv"):
+        assert np.allclose(a[k], -b[k], atol=1e-6), k
+    # default normals point away from the focus, flipped ones towards it
+    assert np.all(np.einsum("ij,ij->i", a["n"], d) > 0)
+    assert np.all(np.einsum("ij,ij->i", b["n"], d) < 0)
+
+
+# ---------------------------------------------------------------------------
+# 3. Special rays
+# ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("tmax", [180.0, 150.0])
+def test07_rim_and_hole(variant, tmax):
+    """From the focus just inside/outside theta_min (and theta_max < 180: the
+    hole at the vertex); parallel to the axis just inside/outside the rim
+    radius and the hole radius."""
+    ell, tmin = 0.7, 50.0
+    xf = Xform(Rotation.from_euler("xyz", [20, -35, 70], degrees=True).as_matrix(), 3.0,
+               [1.0, -2.0, 0.5])
+    shape = paraboloid(ell, tmin, tmax, xf)
+    phis = np.linspace(0, 2 * np.pi, 12, endpoint=False) + 0.1
+    dth = 1e-3  # degrees
+    th_in = [tmin + dth] + ([tmax - dth] if tmax < 180 else [90.0])
+    th_out = [tmin - dth] + ([tmax + dth] if tmax < 180 else [])
+    for ths, expect in ((th_in, True), (th_out, False)):
+        for th in ths:
+            v = (th - tmin) / (tmax - tmin)
+            o, d = focus_rays(xf, ell, phis / (2 * np.pi), np.full(12, v), tmin, tmax)
+            out = trace(shape, o, d)
+            assert np.all(out["valid"] == expect), f"theta={th}: valid={out['valid']}"
+            if expect:
+                p = xf.point(surface_point_local(ell, phis, np.radians(th)))
+                assert np.allclose(out["p"], p, atol=K * U * 10)
+    # parallel to the axis, from below (+z) and from above (-z)
+    rho_rim = rim_radius(ell, tmin)
+    rhos = [(0.9999 * rho_rim, True), (1.0001 * rho_rim, False)]
+    if tmax < 180:
+        rho_hole = rim_radius(ell, tmax)
+        rhos += [(1.0001 * rho_hole, True), (0.9999 * rho_hole, False), (0.0, False)]
+    else:
+        rhos += [(0.0, True)]
+    for rho, expect in rhos:
+        for sgn in (1.0, -1.0):
+            x = rho * np.cos(phis)
+            y = rho * np.sin(phis)
+            o_loc = np.column_stack([x, y, np.full(12, -sgn * 20 * ell)])
+            d_loc = np.tile([0.0, 0.0, sgn], (12, 1))
+            ow, dw = f32(xf.point(o_loc)), f32(normalize(xf.vector(d_loc)))
+            out = trace(shape, ow, dw)
+            assert np.all(out["valid"] == expect), f"rho={rho} sgn={sgn}: {out['valid']}"
+            if expect:
+                z = (rho ** 2 - ell ** 2) / (2 * ell)
+                p = xf.point(np.column_stack([x, y, np.full(12, z)]))
+                assert np.allclose(out["p"], p, atol=K * U * 60 * ell * xf.s)
+                assert np.allclose(out["t"], np.abs(z + sgn * 20 * ell) * xf.s,
+                                   atol=K * U * 60 * ell * xf.s)
+
+
+def test08_axis_parallel_rays_always_hit(variant):
+    """Every ray parallel to the axis inside the rim hits exactly once at
+    z = (rho^2 - l^2) / (2 l): the implicit quadratic's leading coefficient
+    vanishes for these rays (pbrt-v3's analytic paraboloid misses them)."""
+    rng = np.random.default_rng(5)
+    for trial in range(4):
+        ell = 10 ** rng.uniform(-1, 1)
+        tmin = rng.uniform(10, 80)
+        xf = Xform.random(rng)
+        n = 400
+        rho = rim_radius(ell, tmin) * np.sqrt(rng.uniform(0, 0.999, n))
+        phi = rng.uniform(0, 2 * np.pi, n)
+        sgn = rng.choice([-1.0, 1.0], n)
+        z = (rho ** 2 - ell ** 2) / (2 * ell)
+        start = z - sgn * ell * rng.uniform(0.1, 100, n)
+        o_loc = np.column_stack([rho * np.cos(phi), rho * np.sin(phi), start])
+        d_loc = np.column_stack([np.zeros(n), np.zeros(n), sgn])
+        ow, dw = f32(xf.point(o_loc)), f32(normalize(xf.vector(d_loc)))
+        out = trace(paraboloid(ell, tmin, 180.0, xf), ow, dw)
+        assert out["valid"].all(), f"trial {trial}: {np.sum(~out['valid'])} axis-parallel misses"
+        assert_finite_hits(out)
+        L = max(np.abs(ow).max(), np.abs(xf.T).max())
+        p = xf.point(np.column_stack([o_loc[:, :2], z]))
+        assert np.max(np.linalg.norm(out["p"] - p, axis=1)) <= K * U * L
+        n_ref = xf.normal(ref_normal_local(np.column_stack([o_loc[:, :2], z])))
+        assert np.allclose(out["n"], n_ref, atol=K * U * L / (xf.s * ell) + 1e-5)
+
+
+def test09_focus_vertex_and_degenerate_rays(variant):
+    ell = 2.0
+    xf = Xform(Rotation.from_euler("zyx", [10, 20, 30], degrees=True).as_matrix(), 0.5,
+               [3.0, 1.0, -2.0])
+    shape = paraboloid(ell, 45.0, 180.0, xf)
+    R, s, T = xf.R, xf.s, xf.T
+    ez = R @ [0, 0, 1.0]
+    rays = [  # (origin local, direction local, expected hit point local or None)
+        ([0, 0, -10.0], [0, 0, 1.0], [0, 0, -ell / 2]),     # vertex from outside
+        ([0, 0, 0.0], [0, 0, -1.0], [0, 0, -ell / 2]),      # vertex from the focus
+        ([0, 0, 30.0], [0, 0, -1.0], [0, 0, -ell / 2]),     # vertex from above
+        ([0, 0, 0.0], [0, 0, 1.0], None),                   # up the axis: theta = 0
+        ([0, 0, -10.0], [0, 0, -1.0], None),                # away from it
+        ([0, 0, 0.0], [1.0, 0, 0], [ell, 0, 0]),            # focus, theta = 90
+        ([-5.0, 0, 0], [1.0, 0, 0], [-ell, 0, 0]),          # through the focus
+        ([0, 0, -ell], [1.0, 0, 0], None),                  # in the directrix plane
+        ([0, 0, -ell / 2 - 1e-3], [1.0, 0.3, 0], None),     # just below the vertex
+    ]
+    o = f32(np.array([xf.point(np.array(r[0])) for r in rays]))
+    d = f32(np.array([normalize(xf.vector(np.array(r[1]))) for r in rays]))
+    out = trace(shape, o, d)
+    assert_finite_hits(out, "special rays")
+    for i, (ol, dl, pl) in enumerate(rays):
+        if pl is None:
+            assert not out["valid"][i], f"ray {i} {ol}->{dl} should miss, t={out['t'][i]}"
+            assert np.isinf(out["t"][i])
+        else:
+            assert out["valid"][i], f"ray {i} {ol}->{dl} should hit"
+            assert np.allclose(out["p"][i], xf.point(np.array(pl)), atol=K * U * 40)
+            assert np.isclose(out["t"][i], np.linalg.norm(np.subtract(pl, ol)) * s,
+                              atol=K * U * 40)
+    # exact vertex: x = y = 0, normal -z (local), v = 1 (theta = 180), no NaN
+    for i in (0, 1, 2):
+        assert np.allclose(out["n"][i], -ez, atol=1e-6)
+        assert np.allclose(xf.inv_point(out["p"][i])[:2], 0, atol=K * U * 40 / s)
+        assert out["uv"][i, 1] == pytest.approx(1.0, abs=1e-6)
+    # theta = 90 from the focus: normal (1, 0, -1)/sqrt 2, u = 0, v = 45/135
+    assert np.allclose(out["n"][5], R @ (np.array([1, 0, -1]) / np.sqrt(2)), atol=1e-6)
+    assert np.allclose(out["uv"][5], [0, 45 / 135], atol=1e-6) or \
+        np.allclose(out["uv"][5], [1, 45 / 135], atol=1e-6)
+    # zero direction, maxt = 0, maxt below / above the hit: no hit, no NaN
+    o2 = f32(np.array([xf.point(np.array([0, 0, -10.0]))] * 4))
+    d2 = f32(np.array([[0, 0, 0.0]] + [ez] * 3))
+    t_hit = 9.5 * ell * s
+    out2 = trace(shape, o2, d2, maxt=np.array([np.inf, 0.0, t_hit * (1 - 1e-4),
+                                               t_hit * (1 + 1e-4)]))
+    assert list(out2["valid"]) == [False, False, False, True]
+    assert np.isinf(out2["t"][:3]).all()
+    assert out2["t"][3] == pytest.approx(t_hit, rel=1e-5)
+
+
+def test10_rays_from_inside_the_bowl(variant):
+    """Rays from the focus hit iff their polar angle is in the patch, at
+    r(theta) = l / (1 - cos theta); rays from other points inside the bowl
+    hit exactly once (the bowl's interior is convex and the full paraboloid
+    surrounds it) wherever the exit point is in the patch."""
+    rng = np.random.default_rng(11)
+    ell, tmin, tmax = 1.5, 35.0, 160.0
+    xf = Xform.random(rng, scale_range=(0.05, 20))
+    n = 500
+    d_loc = normalize(rng.normal(size=(n, 3)))
+    th = polar_angle_deg(d_loc)
+    ow, dw = world_rays(xf, 1.0, np.zeros((n, 3)), d_loc)
+    out = trace(paraboloid(ell, tmin, tmax, xf), ow, dw)
+    margin = 1e-3
+    sure = (np.abs(th - tmin) > margin) & (np.abs(th - tmax) > margin)
+    expect = (th >= tmin) & (th <= tmax)
+    assert np.array_equal(out["valid"][sure], expect[sure])
+    hit = out["valid"] & sure
+    r = ell / (1 - np.cos(np.radians(th[hit]))) * xf.s
+    L = max(np.abs(xf.T).max(), r.max())
+    assert np.allclose(out["t"][hit], r, atol=K * U * L)
+    assert np.all(np.einsum("ij,ij->i", out["n"][hit], dw[hit]) > 0)
+    # other interior points (f < 0), random directions
+    o_loc = rng.uniform(-1, 1, (4 * n, 3)) * ell * [3, 3, 2] + [0, 0, ell]
+    o_loc = o_loc[f_implicit(o_loc, ell) < -1e-3 * ell][:n]
+    d_loc = normalize(rng.normal(size=(len(o_loc), 3)))
+    ow, dw = world_rays(xf, 1.0, o_loc, d_loc)
+    L = scene_scale(xf, ell, tmin, ow)
+    ref = ref_intersect(xf.inv_point(ow), xf.inv_vector(dw), ell, tmin, tmax, KA * U * L / xf.s)
+    out = trace(paraboloid(ell, tmin, tmax, xf), ow, dw)
+    check_against_reference(out, ref, xf, ell, tmin, tmax, L, ow, dw, f"{variant} inside")
+    # from inside, the surface is seen from its concave side: n . d > 0
+    h = out["valid"]
+    assert np.all(np.einsum("ij,ij->i", out["n"][h], dw[h]) > 0)
+
+
+def test11_grazing_rays(variant):
+    """Lines tangent to the surface at p, moved by delta along the normal:
+    outwards they miss (the bowl's interior is convex), inwards they hit near p
+    (reference t); exactly tangent they may do either, without NaN."""
+    rng = np.random.default_rng(21)
+    ell, tmin, tmax = 1.0, 40.0, 180.0
+    xf = Xform.random(rng, scale_range=(0.1, 10), trans=2)
+    n = 120
+    uu, vv = rng.uniform(0, 1, n), rng.uniform(0.15, 0.85, n)
+    p = param_point(ell, uu, vv, tmin, tmax)
+    nl = ref_normal_local(p)
+    a = rng.uniform(0, 2 * np.pi, n)
+    e1 = normalize(np.cross(nl, [0.3, 0.5, 0.8]))
+    e2 = np.cross(nl, e1)
+    tang = np.cos(a)[:, None] * e1 + np.sin(a)[:, None] * e2
+    shape = paraboloid(ell, tmin, tmax, xf)
+    delta = 1e-3 * ell
+    for off, kind in ((+delta, "out"), (-delta, "in"), (0.0, "tangent")):
+        o_loc = p + off * nl - 3 * ell * tang
+        ow, dw = world_rays(xf, 1.0, o_loc, tang)
+        out = trace(shape, ow, dw)
+        assert_finite_hits(out, f"grazing {kind}")
+        if kind == "out":
+            assert not out["valid"].any(), f"{out['valid'].sum()} outward-offset tangents hit"
+        elif kind == "in":
+            L = scene_scale(xf, ell, tmin, ow)
+            ref = ref_intersect(xf.inv_point(ow), xf.inv_vector(dw), ell, tmin, tmax,
+                                KA * U * L / xf.s)
+            assert ref["hit"].all()
+            assert out["valid"].all()
+            tol = K * U * L / ref["cos_inc"]
+            assert np.all(np.abs(out["t"] - ref["t"]) <= tol)
+        else:
+            h = out["valid"]
+            on = np.abs(f_implicit(xf.inv_point(out["p"][h]), ell)) * xf.s
+            assert np.all(on <= 4 * K * U * scene_scale(xf, ell, tmin, ow))
+
+
+def test12_rays_starting_on_the_surface(variant):
+    """Origin on the surface: spawn_ray (Mitsuba's offset along the normal)
+    into the bowl finds the far side (reference), out of it must miss
+    (convexity); the raw ray either self-intersects at t ~ 0 or finds the far
+    side."""
+    rng = np.random.default_rng(31)
+    ell, tmin, tmax = 0.8, 30.0, 180.0
+    xf = Xform.random(rng, scale_range=(0.2, 5), trans=2)
+    shape = paraboloid(ell, tmin, tmax, xf)
+    n = 150
+    uu, vv = rng.uniform(0, 1, n), rng.uniform(0.05, 0.95, n)
+    o, d = focus_rays(xf, ell, uu, vv, tmin, tmax)
+    out = trace(shape, o, d)
+    assert out["valid"].all()
+    L = scene_scale(xf, ell, tmin, out["p"])
+    dirs = normalize(rng.normal(size=(n, 3)))
+    cosn = np.einsum("ij,ij->i", dirs, out["n"])
+    dirs = f32(normalize(dirs))
+    if mi.variant().startswith("scalar"):
+        rays = []
+        for i in range(n):
+            si = shape.ray_intersect(mi.Ray3f(mi.Point3f(*o[i]), mi.Vector3f(*d[i])))
+            rays.append(si.spawn_ray(mi.Vector3f(*dirs[i])))
+        so = np.array([np.array(r.o) for r in rays], np.float64)
+    else:
+        ray = mi.Ray3f(mi.Point3f(np.ascontiguousarray(o.T, F32)),
+                       mi.Vector3f(np.ascontiguousarray(d.T, F32)))
+        si = shape.ray_intersect(ray)
+        r = si.spawn_ray(mi.Vector3f(np.ascontiguousarray(dirs.T, F32)))
+        so = np.array(r.o, np.float64).T
+    spawned = trace(shape, so, dirs)
+    ref = ref_intersect(xf.inv_point(so), xf.inv_vector(dirs), ell, tmin, tmax,
+                        KA * U * L / xf.s)
+    inward, outward = cosn < -0.05, cosn > 0.05
+    assert not spawned["valid"][outward].any(), "an outward spawned ray hit the bowl"
+    sure = inward & ~ref["ambiguous"]
+    assert np.array_equal(spawned["valid"][sure], ref["hit"][sure])
+    both = sure & ref["hit"]
+    assert both.sum() > 20
+    tol = K * U * L / np.maximum(ref["cos_inc"][both], 1e-3)
+    assert np.all(np.abs(spawned["t"][both] - ref["t"][both]) <= tol)
+    # raw rays exactly from the surface point
+    raw = trace(shape, out["p"], dirs)
+    assert_finite_hits(raw, "raw rays from the surface")
+    self_hit = raw["t"] <= 64 * K * U * L
+    far = np.abs(raw["t"] - np.where(ref["hit"], ref["t"], np.inf)) <= 64 * K * U * L
+    assert np.all(~raw["valid"] | self_hit | far)
+    assert np.all(raw["valid"][both] & (self_hit | far)[both])
+
+
+# ---------------------------------------------------------------------------
+# 4. Scalar against LLVM on one batch
+# ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test13_scalar_matches_llvm(seed):
+    tr = random_trial(seed)
+    outs = {}
+    for v in ("scalar_rgb", "llvm_ad_rgb"):
+        set_variant(v)
+        outs[v] = trace(paraboloid(tr["ell"], tr["tmin"], tr["tmax"], tr["xf"]),
+                        tr["ow"], tr["dw"])
+    a, b = outs["scalar_rgb"], outs["llvm_ad_rgb"]
+    ref = tr["ref"]
+    sure = ~ref["ambiguous"]
+    assert np.array_equal(a["valid"][sure], b["valid"][sure])
+    both = a["valid"] & b["valid"] & sure
+    assert both.sum() > 300
+    L = tr["L"]
+    tol_p = 2 * K * U * L / np.maximum(ref["cos_inc"][both], 1e-3)
+    assert np.all(np.abs(a["t"][both] - b["t"][both]) <= tol_p)
+    assert np.all(np.linalg.norm(a["p"][both] - b["p"][both], axis=1) <= tol_p)
+    tol_n = 2 * K * U * (1 + tol_p / (K * U * tr["xf"].s * tr["ell"]))
+    assert np.all(np.linalg.norm(a["n"][both] - b["n"][both], axis=1) <= tol_n)
+    assert np.all(angdiff(a["uv"][both, 0], b["uv"][both, 0]) <= 1e-3)
+    assert np.allclose(a["uv"][both, 1], b["uv"][both, 1], atol=1e-3)
+    for k in ("dp_du", "dp_dv", "dn_du", "dn_dv"):
+        sc = np.maximum(np.linalg.norm(a[k][both], axis=1), np.linalg.norm(a["dp_dv" if k[1] == "p"
+                                                                              else "dn_dv"][both], axis=1))
+        err = np.linalg.norm(a[k][both] - b[k][both], axis=1) / sc
+        assert np.quantile(err, 0.99) < 1e-4 and err.max() < 1e-2, k
+
+
+# ---------------------------------------------------------------------------
+# 5. Bounding box and surface area
+# ---------------------------------------------------------------------------
+
+def closed_form_area(ell, tmin, tmax, s=1.0):
+    """2 pi l^2/3 [(1 + rho^2/l^2)^(3/2)] between the two rim radii."""
+    F = lambda rho: 2 * np.pi * ell ** 2 / 3 * (1 + (rho / ell) ** 2) ** 1.5  # noqa: E731
+    r_out = rim_radius(ell, tmin)
+    r_in = 0.0 if tmax >= 180 else rim_radius(ell, tmax)
+    return (F(r_out) - F(r_in)) * s ** 2
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test14_bbox(variant, seed):
+    rng = np.random.default_rng(200 + seed)
+    ell = 10 ** rng.uniform(-1, 1)
+    tmin = rng.uniform(5, 90)
+    tmax = 180.0 if seed % 2 == 0 else rng.uniform(tmin + 10, 179)
+    # axis-aligned: the box is exactly [-rho_rim, rho_rim]^2 x [z(tmax), z(tmin)]
+    box = paraboloid(ell, tmin, tmax).bbox()
+    bmin, bmax = np.array(box.min, np.float64), np.array(box.max, np.float64)
+    z = lambda th: ell * np.cos(np.radians(th)) / (1 - np.cos(np.radians(th)))  # noqa: E731
+    r = rim_radius(ell, tmin)
+    exact_min, exact_max = np.array([-r, -r, z(tmax)]), np.array([r, r, z(tmin)])
+    ext = (exact_max - exact_min).max()
+    assert np.all(bmin <= exact_min) and np.all(bmax >= exact_max)
+    assert np.allclose(bmin, exact_min, atol=1e-5 * ext)
+    assert np.allclose(bmax, exact_max, atol=1e-5 * ext)
+    # random transforms: contains every sampled surface point, and is no
+    # larger than the box of the transformed exact local box
+    xf = Xform.random(rng)
+    box = paraboloid(ell, tmin, tmax, xf).bbox()
+    bmin, bmax = np.array(box.min, np.float64), np.array(box.max, np.float64)
+    uu, vv = np.meshgrid(np.linspace(0, 1, 181), np.linspace(0, 1, 91))
+    pts = xf.point(param_point(ell, uu.ravel(), vv.ravel(), tmin, tmax))
+    assert np.all(pts >= bmin) and np.all(pts <= bmax)
+    corners = np.array([[x, y, zz] for x in (-r, r) for y in (-r, r) for zz in (z(tmax), z(tmin))])
+    cw = xf.point(corners)
+    ext = (cw.max(0) - cw.min(0)).max()
+    assert np.all(bmin >= cw.min(0) - 1e-5 * ext) and np.all(bmax <= cw.max(0) + 1e-5 * ext)
+    # and it is not much larger than the sampled points' own box
+    assert np.all(bmax - bmin <= (pts.max(0) - pts.min(0)) * 1.5 + 1e-5 * ext)
+
+
+@pytest.mark.parametrize("tmin,tmax", [(45, 180), (10, 180), (90, 180), (30, 120),
+                                       (60, 61), (1, 179)])
+@pytest.mark.parametrize("ell,s", [(1.0, 1.0), (0.25, 3.0), (4.0, 0.01), (2.0, 100.0)])
+def test15_surface_area(tmin, tmax, ell, s):
+    set_variant("scalar_rgb")
+    xf = Xform(Rotation.from_euler("xyz", [15, 25, 35], degrees=True).as_matrix(), s,
+               [10.0, -3.0, 2.0])
+    got = float(np.array(paraboloid(ell, tmin, tmax, xf).surface_area()).ravel()[0])
+    assert got == pytest.approx(closed_form_area(ell, tmin, tmax, s), rel=2e-6)
+
+
+def test15b_surface_area_monte_carlo():
+    """Cross-check of the closed form itself, so that a wrong formula here
+    cannot agree with a wrong plugin: Monte Carlo of |dp_du x dp_dv|."""
+    rng = np.random.default_rng(3)
+    ell, tmin, tmax = 1.7, 30.0, 150.0
+    uu, vv = rng.uniform(0, 1, 200000), rng.uniform(0, 1, 200000)
+    dpu, dpv = central_fd(lambda a, b: param_point(ell, a, b, tmin, tmax), uu, vv)
+    est = np.linalg.norm(np.cross(dpu, dpv), axis=1).mean()
+    assert est == pytest.approx(closed_form_area(ell, tmin, tmax), rel=5e-3)
+
+
+# ---------------------------------------------------------------------------
+# 6. Bad input
+# ---------------------------------------------------------------------------
+
+BAD = [
+    ({"semi_latus_rectum": 0.0}, "semi_latus_rectum"),
+    ({"semi_latus_rectum": -1.0}, "semi_latus_rectum"),
+    ({"semi_latus_rectum": float("nan")}, "semi_latus_rectum"),
+    ({"semi_latus_rectum": float("inf")}, "semi_latus_rectum"),
+    ({"theta_min": 90.0, "theta_max": 90.0}, "theta_min"),
+    ({"theta_min": 100.0, "theta_max": 90.0}, "theta_min"),
+    ({"theta_min": 0.0}, "theta_min"),
+    ({"theta_min": -10.0}, "theta_min"),
+    ({"theta_max": 180.5}, "theta_max"),
+    ({"theta_min": float("nan")}, "theta_min"),
+]
+BAD_XF = [
+    ("shear", [[1, 0.2, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]),
+    ("non-uniform scale", [[1, 0, 0, 0], [0, 2, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]),
+    ("negative scale", [[-1, 0, 0, 0], [0, -1, 0, 0], [0, 0, -1, 0], [0, 0, 0, 1]]),
+    ("mirror", [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, -1, 0], [0, 0, 0, 1]]),
+    ("zero scale", [[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1]]),
+    ("projection", [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0.5, 1]]),
+]
+
+
+@pytest.mark.parametrize("params,name", BAD, ids=[f"{k}" for k, _ in
+                                                  [(str(p), n) for p, n in BAD]])
+def test16_bad_parameters(variant, params, name):
+    with pytest.raises(RuntimeError, match=name):
+        mi.load_dict({"type": "paraboloid", **params})
+
+
+@pytest.mark.parametrize("kind,m", BAD_XF, ids=[k for k, _ in BAD_XF])
+def test17_bad_to_world(variant, kind, m):
+    with pytest.raises(RuntimeError, match="to_world"):
+        mi.load_dict({"type": "paraboloid", "to_world": mi.ScalarTransform4f(m)})
+
+
+def test18_good_to_world_accepted(variant):
+    """Rigid motions with a uniform positive scale, including a rotation by
+    180 degrees written as diag(-1, -1, 1), are accepted, also via traverse."""
+    for m in ([[-1, 0, 0, 0], [0, -1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]],
+              (mi.ScalarTransform4f().translate([1, 2, 3]) @
+               mi.ScalarTransform4f().rotate([1, 1, 0], 33) @
+               mi.ScalarTransform4f().scale(0.02))):
+        mi.load_dict({"type": "paraboloid", "to_world": mi.ScalarTransform4f(m)
+                      if isinstance(m, list) else m})
+    s = paraboloid()
+    p = mi.traverse(s)
+    p["to_world"] = mi.Transform4f().translate([0, 0, 1.0])
+    p.update()
+    out = trace(s, np.array([[0, 0, -5.0]]), np.array([[0, 0, 1.0]]))
+    assert out["t"][0] == pytest.approx(5.5, abs=1e-5)
+    p["to_world"] = mi.Transform4f().scale([1, 2, 1])
+    with pytest.raises(RuntimeError, match="to_world"):
+        p.update()
+
+
+def test19_area_emitter_rejected(variant):
+    with pytest.raises(RuntimeError, match="emitter"):
+        mi.load_dict({"type": "paraboloid", "emitter": {"type": "area"}})
+
+
+def test20_cuda_variant_rejected():
+    """The shape has no OptiX program: in a CUDA variant the constructor must
+    fail with a clear error.  Needs a working CUDA device (else skipped)."""
+    cuda = [v for v in mi.variants() if v.startswith("cuda") and v.endswith("rgb")]
+    if not cuda:
+        pytest.skip("Mitsuba has no CUDA variant compiled in")
+    if not dr.has_backend(dr.JitBackend.CUDA):
+        pytest.skip("no usable CUDA device / driver: the CUDA failure path cannot be tested")
+    code = ("import raycga, mitsuba as mi, sys\nmi.set_variant(%r)\n"
+            "try:\n    mi.load_dict({'type': 'paraboloid'})\n"
+            "except RuntimeError as e:\n    print('ERR', e)\n") % cuda[0]
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert "ERR" in r.stdout and "CUDA" in r.stdout, r.stdout + r.stderr
+
+
+# ---------------------------------------------------------------------------
+# 7. Rendering
+# ---------------------------------------------------------------------------
+
+def ortho_scene(integrator, bsdf, xf, ell=1.0, tmin=45.0, tmax=180.0, res=32, from_below=True):
+    """Orthographic camera along the mirror's axis, looking at it from below
+    (convex side) or from above (concave side), framing the rim."""
+    rim = rim_radius(ell, tmin)
+    z0 = -10.0 * ell if from_below else 10.0 * ell
+    target = [0, 0, 0]
+    cam_local = (mi.ScalarTransform4f().look_at(origin=[0, 0, z0], target=target, up=[0, 1, 0])
+                 @ mi.ScalarTransform4f().scale([1.1 * rim, 1.1 * rim, 1]))
+    cam = xf.mi() @ cam_local
+    return mi.load_dict({
+        "type": "scene", "integrator": integrator,
+        "sensor": {"type": "orthographic", "to_world": cam,
+                   "sampler": {"type": "stratified", "sample_count": 1, "jitter": False},
+                   "film": {"type": "hdrfilm", "width": res, "height": res,
+                            "rfilter": {"type": "box"}, "pixel_format": "rgba"}},
+        "mirror": {"type": "paraboloid", "semi_latus_rectum": ell, "theta_min": tmin,
+                   "theta_max": tmax, "to_world": xf.mi(), "bsdf": bsdf},
+        "light": {"type": "point", "position": xf.point(np.array([0, 0, -3.0 * ell])).tolist(),
+                  "intensity": {"type": "rgb", "value": 5.0 * xf.s ** 2}},
+        "env": {"type": "constant", "radiance": {"type": "rgb", "value": 0.25}},
+        "ball": {"type": "sphere", "center": xf.point(np.array([0, 0, 3.0 * ell])).tolist(),
+                 "radius": 0.5 * ell * xf.s},
+    })
+
+
+@pytest.mark.parametrize("integrator", [{"type": "path", "max_depth": 5}, {"type": "direct"},
+                                        {"type": "aov", "aovs": "dd:depth,nn:sh_normal"},
+                                        {"type": "depth"}],
+                         ids=["path", "direct", "aov", "depth"])
+@pytest.mark.parametrize("bsdf", [{"type": "conductor"}, {"type": "diffuse"}],
+                         ids=["conductor", "diffuse"])
+def test21_render(variant, integrator, bsdf):
+    xf = Xform(Rotation.from_euler("xyz", [30, 0, 45], degrees=True).as_matrix(), 2.0,
+               [1.0, 0.0, -1.0])
+    sc = ortho_scene(integrator, bsdf, xf)
+    img = np.array(mi.render(sc, spp=4 if integrator["type"] in ("path", "direct") else 1))
+    assert img.shape[:2] == (32, 32)
+    assert np.all(np.isfinite(img))
+    assert img[..., 0].max() > 0, "black image: the mirror is not seen"
+    if integrator["type"] in ("path", "direct"):
+        # the mirror occupies the centre of the frame, the corners see the sky
+        assert img.min() >= 0
+        corners = img[[0, 0, -1, -1], [0, -1, 0, -1], :3]
+        assert np.allclose(corners, 0.25, atol=1e-4) if integrator["type"] == "path" else True
+
+
+def sensor_rays(sensor, res):
+    """The orthographic sensor's rays at pixel centres (row-major)."""
+    j, i = np.meshgrid(np.arange(res), np.arange(res))
+    pos = np.stack([(j.ravel() + 0.5) / res, (i.ravel() + 0.5) / res], 1)
+    if mi.variant().startswith("scalar"):
+        o, d, mt = [], [], []
+        for x, y in pos:
+            r, _ = sensor.sample_ray(0.0, 0.5, mi.Point2f(x, y), mi.Point2f(0.5, 0.5))
+            o.append(np.array(r.o)); d.append(np.array(r.d)); mt.append(r.maxt)
+        return np.array(o, np.float64), np.array(d, np.float64), np.array(mt)
+    r, _ = sensor.sample_ray(0.0, 0.5, mi.Point2f(np.ascontiguousarray(pos.T, F32)),
+                             mi.Point2f(0.5, 0.5))
+    return (np.array(r.o, np.float64).T, np.array(r.d, np.float64).T,
+            np.array(r.maxt, np.float64))
+
+
+@pytest.mark.parametrize("from_below,tmax", [(True, 180.0), (False, 180.0), (True, 140.0)],
+                         ids=["convex-side", "concave-side", "hole"])
+def test22_aov_depth_and_normal_match_analytic(variant, from_below, tmax):
+    """aov dd:depth / nn:sh_normal and the depth integrator against the
+    reference hit of each pixel centre's camera ray (the orthographic sensor
+    is Mitsuba's own; only the mirror is under test)."""
+    rng = np.random.default_rng(41)
+    xf = Xform.random(rng, scale_range=(0.1, 10), trans=3)
+    ell, tmin, res = 0.9, 50.0, 32
+    sc = ortho_scene({"type": "aov", "aovs": "dd:depth,nn:sh_normal"}, {"type": "diffuse"},
+                     xf, ell, tmin, tmax, res, from_below)
+    img = np.array(mi.render(sc, spp=1), np.float64)
+    names = list(sc.integrator().aov_names())
+    iz, inx = names.index("dd.T"), names.index("nn.X")
+    o, d, maxt = sensor_rays(sc.sensors()[0], res)
+    L = scene_scale(xf, ell, tmin, o)
+    ref = ref_intersect(xf.inv_point(o), xf.inv_vector(d), ell, tmin, tmax, KA * U * L / xf.s,
+                        maxt=maxt)
+    depth = img[..., iz].ravel()
+    nrm = img[..., inx:inx + 3].reshape(-1, 3)
+    sure = ~ref["ambiguous"]
+    hit = ref["hit"] & sure
+    assert hit.sum() > res * res / 4 and (sure & ~ref["hit"]).sum() > 20
+    assert np.all(depth[sure & ~ref["hit"]] == 0)
+    tol = K * U * L / np.maximum(ref["cos_inc"][hit], 1e-3)
+    assert np.all(np.abs(depth[hit] - ref["t"][hit]) <= tol), \
+        f"depth error up to {np.max(np.abs(depth[hit] - ref['t'][hit]) / (U * L)):.0f} U*L"
+    n_ref = xf.normal(ref["n"][hit])
+    assert np.allclose(nrm[hit], n_ref, atol=1e-4)
+    # the side seen: convex from below (n towards the camera), concave from above
+    cosv = np.einsum("ij,ij->i", nrm[hit], d[hit])
+    assert np.all(cosv < 0) if from_below else np.all(cosv > 0)
+    # the depth integrator gives the same t
+    sc2 = ortho_scene({"type": "depth"}, {"type": "diffuse"}, xf, ell, tmin, tmax, res, from_below)
+    img2 = np.array(mi.render(sc2, spp=1), np.float64)[..., 0].ravel()
+    assert np.all(np.abs(img2[hit] - ref["t"][hit]) <= tol)
+    assert np.all(img2[sure & ~ref["hit"]] == 0)
