@@ -271,6 +271,49 @@ def _small_circle_to_image(n, d, ell):
     return c, float(np.sqrt(max(r2, 0.0)))
 
 
+def _fit_background(kb, o, v, nbins, order=1, min_side=3, pool=1, n_iter=2, clip=2.5):
+    """Robust per-bin fit ``B = a + b o`` (``order`` 1) or ``B = a`` (0) of
+    background pixels (bin ``kb``, offset ``o`` across the band, value ``v``).
+
+    Pixels are pooled over ``pool`` neighbouring bins on each side; a bin's
+    fit is valid only with at least ``min_side`` pixels on each side of the
+    band (``o < 0`` and ``o > 0``), so that the background under the band is
+    interpolated, never extrapolated.  Outliers beyond ``clip`` x RMS are
+    dropped and the fit repeated.  Returns ``(coef (nbins, 2), ok (nbins,))``.
+    """
+    if kb.size == 0:
+        return np.zeros((nbins, 2)), np.zeros(nbins, dtype=bool)
+    K = np.concatenate([kb + s for s in range(-pool, pool + 1)])
+    O = np.tile(o, 2 * pool + 1)
+    V = np.tile(v, 2 * pool + 1)
+    inr = (K >= 0) & (K < nbins)
+    K, O, V = K[inr], O[inr], V[inr]
+    wgt = np.ones(K.size)
+    coef = np.zeros((nbins, 2))
+    for it in range(n_iter + 1):
+        def bc(x):
+            return np.bincount(K, weights=wgt * x, minlength=nbins)
+        S0, S1, S2, Sy, Soy = bc(1.0), bc(O), bc(O * O), bc(V), bc(O * V)
+        if order >= 1:
+            det = S0 * S2 - S1 * S1
+            okd = det > 1e-9 * np.maximum(S0 * S2, 1e-300)
+            a = np.where(okd, (S2 * Sy - S1 * Soy) / np.where(okd, det, 1.0), 0.0)
+            b = np.where(okd, (S0 * Soy - S1 * Sy) / np.where(okd, det, 1.0), 0.0)
+        else:
+            a = Sy / np.maximum(S0, 1e-300)
+            b = np.zeros(nbins)
+        coef = np.stack([a, b], axis=-1)
+        if it == n_iter:
+            break
+        res = V - a[K] - b[K] * O
+        rms = np.sqrt(np.bincount(K, weights=wgt * res * res, minlength=nbins) / np.maximum(S0, 1e-300))
+        wgt = (np.abs(res) <= clip * np.maximum(rms[K], 1e-12)).astype(float)
+    nneg = np.bincount(K, weights=wgt * (O < 0), minlength=nbins)
+    npos = np.bincount(K, weights=wgt * (O > 0), minlength=nbins)
+    ok = (nneg >= min_side * (2 * pool + 1)) & (npos >= min_side * (2 * pool + 1))
+    return coef, ok
+
+
 def _fit_circle(pts):
     """CircleModel (algebraic) start + geometric least squares refinement."""
     model = CircleModel.from_estimate(pts)
@@ -293,7 +336,9 @@ def validate_line_images(image, camera: ParaCatadioptricCamera, lines, *,
                          max_radius_px=400.0, tolerances: Tolerances | None = None,
                          gate_margin_px=2.0, crossing_margin_px=1.5, bin_px=2.0,
                          end_trim_px=None, min_points=12, min_coverage=0.8,
-                         min_arc_deg=45.0, keep_points=False, locator="median"):
+                         min_arc_deg=45.0, keep_points=False, locator="median",
+                         background="linear", bg_width_px=3.0, bg_min_pixels=3, bg_pool_bins=1,
+                         bg_max_fraction=0.5, min_separable=0.5):
     """Detect and validate the circle image of every line.
 
     Parameters
@@ -511,11 +556,78 @@ def validate_line_images(image, camera: ParaCatadioptricCamera, lines, *,
         crop = dilation(crop, disk(2))
         support = np.zeros(idx.size, dtype=bool)
         support[upix] = crop[rows - r0, cols - c0]
-        nb_bg = use & ~support
-        bg = float(np.median(vals_all[nb_bg])) if np.count_nonzero(nb_bg) > 20 else 0.0
+
+        # ---------------- local background per bin ----------------
+        # The band's pixels mix the emitter (radiance L) and the background
+        # B seen around it: I = c L + (1 - c) B, c the pixel's coverage.  B is
+        # fitted per bin (robust, B = a + b o across the band, o the offset
+        # in px) to the pixels of a ring just outside the detected band on
+        # *both* sides; the median then weighs each pixel by its coverage
+        # c = (I - B) / (L - B).  On a black background this is I / L.
+        vals_w = None
+        if background == "none":
+            Bpix = np.zeros(idx.size)
+            Lband = 1.0
+        else:
+            idx_w, psi_w, delta_w, _ = gate(i, gate_margin_px + bg_width_px, 0.0)
+            kb = np.full(idx_w.size, -1)
+            for lo, nb, off in runs:
+                k = np.floor((psi_w - lo) / dpsi)
+                s_ = (k >= 0) & (k < nb)
+                kb[s_] = off + k[s_].astype(int)
+            vals_w = VAL[idx_w]
+            rows_w, cols_w = np.divmod(idx_w, W)
+            r0w, c0w = rows_w.min(), cols_w.min()
+            cw = np.zeros((rows_w.max() - r0w + 1, cols_w.max() - c0w + 1), dtype=bool)
+            dw = vals_w > thr
+            cw[rows_w[dw] - r0w, cols_w[dw] - c0w] = True
+            cw = dilation(cw, disk(2))
+            ring = (~cw[rows_w - r0w, cols_w - c0w]) & (kb >= 0)
+            ring &= ok_bin[np.maximum(kb, 0)]
+            if other_gates:
+                for j, og in other_gates.items():
+                    if j != i:
+                        ring &= ~np.isin(idx_w, og, assume_unique=True)
+            rr_w = np.hypot(PX[idx_w, 0] - ctr[0], PX[idx_w, 1] - ctr[1])
+            ring &= ((rr_w >= rim_in + 1.0) & (rr_w <= rim_out - 1.0)
+                     & camera.in_mirror_direction(U[idx_w]))
+            o_w = delta_w * LAM[idx_w]
+            rsel = np.flatnonzero(ring)
+            bg_coef, bg_ok = _fit_background(kb[rsel], o_w[rsel], vals_w[rsel], nbins,
+                                             order=1 if background == "linear" else 0,
+                                             min_side=bg_min_pixels, pool=bg_pool_bins)
+            bg_ok &= ok_bin
+            # emitter radiance: median over bins of the brightest band pixel
+            cb = np.flatnonzero(cbin_ok & det_all)
+            bmax = np.full(nbins, -np.inf)
+            np.maximum.at(bmax, bidx[cb], vals_all[cb])
+            bm = bmax[ok_bin & has & np.isfinite(bmax)]
+            Lband = float(np.median(bm)) if bm.size else 1.0
+            # background at each pixel (its centre bin's fit)
+            ob = bidx.clip(0)
+            o_c = delta * LAM[idx]
+            Bpix = bg_coef[ob, 0] + bg_coef[ob, 1] * o_c
+            # separability: the band must stand clearly above its background
+            Bb_max = np.abs(bg_coef[:, 0]) + np.abs(bg_coef[:, 1]) * (hpx_med + 1.0)
+            sep = bg_ok & (Bb_max < bg_max_fraction * Lband)
+            n_drop = int(np.count_nonzero(ok_bin & ~sep))
+            n_before = int(np.count_nonzero(ok_bin))
+            ok_bin &= sep
+            if int(np.count_nonzero(ok_bin)) < max(min_points, min_separable * n_before):
+                why = []
+                nb_ = int(np.count_nonzero(~bg_ok & (ok_bin | ~sep)))
+                results.append(LineResult(
+                    status="skipped",
+                    reason=(f"band not separable from the background in {n_drop} of {n_before} "
+                            f"arc bins (no clean background on both sides, or background > "
+                            f"{bg_max_fraction:.0%} of the band)"),
+                    coverage=coverage, band_halfwidth_px=hpx_med, **base))
+                continue
+        denom = np.maximum(Lband - Bpix, 1e-6 * max(abs(Lband), 1e-12))
 
         # ---------------- sub-pixel location on the sphere ----------------
-        wpix = np.where(support, (vals_all - bg) / LAM[idx] ** 2, 0.0)  # radiance x solid angle
+        # radiance x solid angle (coverage x solid angle with a background)
+        wpix = np.where(support, (vals_all - Bpix) / denom / LAM[idx] ** 2, 0.0)
         wF = wpix[F_pix] * F_frac
         sw = np.bincount(F_bin, weights=wF, minlength=nbins)
         spsi = np.bincount(F_bin, weights=wF * psi[F_pix], minlength=nbins)

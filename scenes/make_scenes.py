@@ -129,8 +129,11 @@ def room_xml() -> str:
     r = 0.025
     # The emissive edges run along the room's edges, set in by `g` from both
     # walls so that no wall hides part of a cylinder (a half-hidden band is
-    # not symmetric about its line).
-    g = 0.08
+    # not symmetric about its line), and far enough that, in the image, the
+    # room's creases and the glow each edge casts on the walls next to it
+    # (amplitude ~ albedo * r / g, width ~ g) are smooth across the band and
+    # its background ring (the validator fits the background linearly).
+    g = 0.25
     a0, a1, b0, b1, c0, c1 = x0 + g, x1 - g, y0 + g, y1 - g, z0 + g, z1 - g
     edges = []
     for z in (c0, c1):
@@ -158,7 +161,7 @@ def room_xml() -> str:
         out += [f'    <shape type="rectangle" id="wall_{i}">',
                 f'        <transform name="to_world"><scale x="{sx:g}" y="{sy:g}"/>{rot_xml}'
                 f'<translate x="{t[0]:g}" y="{t[1]:g}" z="{t[2]:g}"/><scale value="$scale"/></transform>',
-                '        <bsdf type="diffuse"><rgb name="reflectance" value="0.35, 0.3, 0.25"/></bsdf>',
+                '        <bsdf type="diffuse"><rgb name="reflectance" value="0.25, 0.22, 0.18"/></bsdf>',
                 '    </shape>']
     out += ['    <shape type="rectangle" id="ceiling_light">',
             f'        <transform name="to_world"><scale value="0.8"/><rotate x="1" y="0" z="0" angle="180"/>'

@@ -146,7 +146,7 @@ def test_exp_series_of_bivector_is_rotor():
 
 
 # ------------------------------------------------------- independent library
-kingdon = pytest.importorskip("kingdon")
+import kingdon  # noqa: E402  (test-only dependency, in the "test" extra; never skipped)
 
 
 def _to_kingdon(ka, g, X):

@@ -48,7 +48,7 @@ import mitsuba as mi
 import drjit as dr
 
 U = 2.0 ** -24                 # float32 unit roundoff
-K = 256.0                      # tolerance multiplier, see module docstring
+K = 32.0                       # tolerance multiplier, see module docstring
 KA = 32.0                      # perturbation (in U L) for the ambiguity test
 F32 = np.float32
 VARIANTS = ["scalar_rgb", "llvm_ad_rgb"]
@@ -162,7 +162,7 @@ def ref_intersect(o, d, ell, tmin, tmax, margin, maxt=np.inf):
     t1, t2, fmin = ref_roots(o, d, ell)
     hit = np.zeros(N, bool)
     t = np.full(N, np.inf)
-    amb = np.abs(fmin) < 4 * margin             # grazing: nearly tangent
+    amb = np.abs(fmin) < 2 * margin             # grazing: nearly tangent
     full = tmax >= 180.0
     for tr in (t1, t2):                          # in increasing order of t
         has = ~np.isnan(tr)
@@ -172,8 +172,8 @@ def ref_intersect(o, d, ell, tmin, tmax, margin, maxt=np.inf):
         pn = np.maximum(np.linalg.norm(p, axis=1), 1e-300)
         cos_inc = np.abs(np.einsum("ij,ij->i", ref_normal_local(p), d)) / dn
         cos_c = np.maximum(cos_inc, 1e-12)
-        dth = np.degrees(4 * margin / (cos_c * pn))   # angular uncertainty
-        dtt = 4 * margin / (cos_c * dn)               # uncertainty in t
+        dth = np.degrees(2 * margin / (cos_c * pn))   # angular uncertainty
+        dtt = 2 * margin / (cos_c * dn)               # uncertainty in t
         inside = (th >= tmin) & (th <= tmax)
         near_edge = (np.abs(th - tmin) < dth) | ((not full) & (np.abs(th - tmax) < dth))
         near_t0 = np.abs(trc) < dtt
@@ -193,7 +193,7 @@ def ref_intersect(o, d, ell, tmin, tmax, margin, maxt=np.inf):
 
 def surface_point_local(ell, phi, theta):
     """p(phi, theta) = l / (1 - cos theta) (sin t cos f, sin t sin f, cos t)."""
-    phi, theta = np.asarray(phi, np.float64), np.asarray(theta, np.float64)
+    phi, theta = np.broadcast_arrays(np.asarray(phi, np.float64), np.asarray(theta, np.float64))
     r = ell / (1.0 - np.cos(theta))
     return r[..., None] * np.stack([np.sin(theta) * np.cos(phi),
                                     np.sin(theta) * np.sin(phi), np.cos(theta)], -1)
@@ -611,8 +611,11 @@ def test04_far_away_rays(variant):
     tgt = surface_point_local(1.0, rng.uniform(0, 2 * np.pi, k), th)
     dd = normalize(rng.normal(size=(k, 3)))
     n_loc = ref_normal_local(tgt)
-    dd = np.where((np.einsum("ij,ij->i", dd, n_loc) > 0)[:, None], -dd, dd)  # from outside
-    o_loc = tgt - (10 ** rng.uniform(3, 4, k))[:, None] * dd
+    c = np.einsum("ij,ij->i", dd, n_loc)
+    dd = np.where((c > 0)[:, None], -dd, dd)                   # from outside
+    keep = np.abs(c) > 0.2                                      # not grazing
+    tgt, dd = tgt[keep], dd[keep]
+    o_loc = tgt - (10 ** rng.uniform(3, 4, len(dd)))[:, None] * dd
     ow, dw = world_rays(xf, ell, o_loc, dd)
     L = scene_scale(xf, ell, tmin, ow)
     ref = ref_intersect(xf.inv_point(ow), xf.inv_vector(dw), ell, tmin, tmax, KA * U * L / xf.s)
@@ -791,11 +794,20 @@ def test08_axis_parallel_rays_always_hit(variant):
         out = trace(paraboloid(ell, tmin, 180.0, xf), ow, dw)
         assert out["valid"].all(), f"trial {trial}: {np.sum(~out['valid'])} axis-parallel misses"
         assert_finite_hits(out)
-        L = max(np.abs(ow).max(), np.abs(xf.T).max())
+        L = scene_scale(xf, ell, tmin, ow)
+        # the float32 rounding of o and d tilts the rays slightly: the exact
+        # reference is that of the rounded rays; the closed form holds up to
+        # the rounding, amplified by the slope rho / l of the surface
+        ref = ref_intersect(xf.inv_point(ow), xf.inv_vector(dw), ell, tmin, 180.0,
+                            KA * U * L / xf.s)
+        assert ref["hit"].all()
+        cond = 1.0 / ref["cos_inc"]
+        assert np.all(np.linalg.norm(out["p"] - xf.point(ref["p"]), axis=1) <= K * U * L * cond)
+        assert np.all(np.abs(out["t"] - ref["t"]) <= K * U * L * cond)
         p = xf.point(np.column_stack([o_loc[:, :2], z]))
-        assert np.max(np.linalg.norm(out["p"] - p, axis=1)) <= K * U * L
+        assert np.all(np.linalg.norm(out["p"] - p, axis=1) <= 1e-5 * L * cond)
         n_ref = xf.normal(ref_normal_local(np.column_stack([o_loc[:, :2], z])))
-        assert np.allclose(out["n"], n_ref, atol=K * U * L / (xf.s * ell) + 1e-5)
+        assert np.allclose(out["n"], n_ref, atol=1e-5 * L / (xf.s * ell))
 
 
 def test09_focus_vertex_and_degenerate_rays(variant):
@@ -841,7 +853,7 @@ def test09_focus_vertex_and_degenerate_rays(variant):
     # zero direction, maxt = 0, maxt below / above the hit: no hit, no NaN
     o2 = f32(np.array([xf.point(np.array([0, 0, -10.0]))] * 4))
     d2 = f32(np.array([[0, 0, 0.0]] + [ez] * 3))
-    t_hit = 9.5 * ell * s
+    t_hit = (10.0 - ell / 2) * s
     out2 = trace(shape, o2, d2, maxt=np.array([np.inf, 0.0, t_hit * (1 - 1e-4),
                                                t_hit * (1 + 1e-4)]))
     assert list(out2["valid"]) == [False, False, False, True]
@@ -964,13 +976,22 @@ def test12_rays_starting_on_the_surface(variant):
     assert both.sum() > 20
     tol = K * U * L / np.maximum(ref["cos_inc"][both], 1e-3)
     assert np.all(np.abs(spawned["t"][both] - ref["t"][both]) <= tol)
-    # raw rays exactly from the surface point
+    # raw rays exactly from the surface point: a self-hit at t ~ 0 or the
+    # far root (if it is in the patch), nothing else
     raw = trace(shape, out["p"], dirs)
     assert_finite_hits(raw, "raw rays from the surface")
-    self_hit = raw["t"] <= 64 * K * U * L
-    far = np.abs(raw["t"] - np.where(ref["hit"], ref["t"], np.inf)) <= 64 * K * U * L
-    assert np.all(~raw["valid"] | self_hit | far)
-    assert np.all(raw["valid"][both] & (self_hit | far)[both])
+    ro, rd = xf.inv_point(out["p"]), xf.inv_vector(dirs)
+    t1, t2, _ = ref_roots(ro, rd, ell)
+    tf = np.where(np.abs(np.nan_to_num(t1)) > np.abs(np.nan_to_num(t2)), t1, t2)
+    th_f = polar_angle_deg(ro + np.nan_to_num(tf)[:, None] * rd)
+    far_ok = (tf > 0) & (th_f > tmin + 0.1) & (th_f < tmax - 0.1)
+    eps_self = 16 * K * U * L
+    self_hit = raw["t"] <= eps_self
+    far = np.abs(raw["t"] - np.where(far_ok, tf, np.inf)) <= K * U * L / np.abs(cosn).clip(1e-2)
+    bad = raw["valid"] & ~self_hit & ~far
+    assert not bad.any(), (f"raw ray from the surface: t={raw['t'][bad][:3]}, far root "
+                           f"{tf[bad][:3]}")
+    assert np.all(raw["valid"][far_ok & inward])
 
 
 # ---------------------------------------------------------------------------
@@ -1018,36 +1039,91 @@ def closed_form_area(ell, tmin, tmax, s=1.0):
     return (F(r_out) - F(r_in)) * s ** 2
 
 
-@pytest.mark.parametrize("seed", range(4))
-def test14_bbox(variant, seed):
+def exact_world_aabb(ell, tmin, tmax, xf):
+    """Exact world AABB of the transformed patch, independently: for each
+    world axis e and sign, max of w . p over the patch with w = +-R^T e; the
+    maximum of a linear function over this convex-bowl patch is on one of the
+    two boundary circles (the vertex if theta_max = 180) or at the interior
+    point whose outward normal (cos(t/2) cos f, cos(t/2) sin f, -sin(t/2))
+    is w."""
+    def support(w):
+        best = -np.inf
+        for th in (tmin, tmax):
+            t = np.radians(th)
+            rho, z = ell * np.sin(t) / (1 - np.cos(t)), ell * np.cos(t) / (1 - np.cos(t))
+            best = max(best, rho * np.hypot(w[0], w[1]) + w[2] * z)
+        if w[2] < 0:
+            t = 2 * np.degrees(np.arcsin(min(1.0, -w[2])))
+            if tmin < t < tmax:
+                p = surface_point_local(ell, np.arctan2(w[1], w[0]), np.radians(t))
+                best = max(best, float(p @ w))
+        return best
+    lo, hi = np.empty(3), np.empty(3)
+    for i in range(3):
+        w = xf.R[i]                 # row i of R = R^T e_i
+        hi[i] = xf.T[i] + xf.s * support(w)
+        lo[i] = xf.T[i] - xf.s * support(-w)
+    return lo, hi
+
+
+def local_box(ell, tmin, tmax):
+    z = lambda th: ell * np.cos(np.radians(th)) / (1 - np.cos(np.radians(th)))  # noqa: E731
+    r = rim_radius(ell, tmin)
+    return np.array([-r, -r, z(tmax)]), np.array([r, r, z(tmin)])
+
+
+def bbox_trial(seed):
     rng = np.random.default_rng(200 + seed)
     ell = 10 ** rng.uniform(-1, 1)
     tmin = rng.uniform(5, 90)
     tmax = 180.0 if seed % 2 == 0 else rng.uniform(tmin + 10, 179)
+    return ell, tmin, tmax, Xform.random(rng)
+
+
+def np_box(box):
+    return np.array(box.min, np.float64), np.array(box.max, np.float64)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test14_bbox(variant, seed):
+    ell, tmin, tmax, xf = bbox_trial(seed)
     # axis-aligned: the box is exactly [-rho_rim, rho_rim]^2 x [z(tmax), z(tmin)]
-    box = paraboloid(ell, tmin, tmax).bbox()
-    bmin, bmax = np.array(box.min, np.float64), np.array(box.max, np.float64)
-    z = lambda th: ell * np.cos(np.radians(th)) / (1 - np.cos(np.radians(th)))  # noqa: E731
-    r = rim_radius(ell, tmin)
-    exact_min, exact_max = np.array([-r, -r, z(tmax)]), np.array([r, r, z(tmin)])
+    bmin, bmax = np_box(paraboloid(ell, tmin, tmax).bbox())
+    exact_min, exact_max = local_box(ell, tmin, tmax)
     ext = (exact_max - exact_min).max()
     assert np.all(bmin <= exact_min) and np.all(bmax >= exact_max)
     assert np.allclose(bmin, exact_min, atol=1e-5 * ext)
     assert np.allclose(bmax, exact_max, atol=1e-5 * ext)
-    # random transforms: contains every sampled surface point, and is no
-    # larger than the box of the transformed exact local box
-    xf = Xform.random(rng)
-    box = paraboloid(ell, tmin, tmax, xf).bbox()
-    bmin, bmax = np.array(box.min, np.float64), np.array(box.max, np.float64)
+    # the exact AABB routine agrees with the axis-aligned closed form
+    lo, hi = exact_world_aabb(ell, tmin, tmax, Xform())
+    assert np.allclose(lo, exact_min) and np.allclose(hi, exact_max)
+    # random transforms: contains every sampled surface point and the exact
+    # AABB, and is no larger than the AABB of the transformed local box
+    bmin, bmax = np_box(paraboloid(ell, tmin, tmax, xf).bbox())
     uu, vv = np.meshgrid(np.linspace(0, 1, 181), np.linspace(0, 1, 91))
     pts = xf.point(param_point(ell, uu.ravel(), vv.ravel(), tmin, tmax))
     assert np.all(pts >= bmin) and np.all(pts <= bmax)
-    corners = np.array([[x, y, zz] for x in (-r, r) for y in (-r, r) for zz in (z(tmax), z(tmin))])
+    lo, hi = exact_world_aabb(ell, tmin, tmax, xf)
+    assert np.all(pts >= lo - 1e-9 * ext * xf.s) and np.all(pts <= hi + 1e-9 * ext * xf.s)
+    assert np.all(bmin <= lo) and np.all(bmax >= hi)
+    a, b = local_box(ell, tmin, tmax)
+    corners = np.array([[x, y, z] for x in (a[0], b[0]) for y in (a[1], b[1]) for z in (a[2], b[2])])
     cw = xf.point(corners)
     ext = (cw.max(0) - cw.min(0)).max()
     assert np.all(bmin >= cw.min(0) - 1e-5 * ext) and np.all(bmax <= cw.max(0) + 1e-5 * ext)
-    # and it is not much larger than the sampled points' own box
-    assert np.all(bmax - bmin <= (pts.max(0) - pts.min(0)) * 1.5 + 1e-5 * ext)
+
+
+@pytest.mark.xfail(strict=True, reason="raycga finding: the world bbox is the AABB of the "
+                   "rotated local box (cylinder x z-range), not of the rotated patch; up to "
+                   "~1.7x larger per axis under rotation (correct but loose)")
+@pytest.mark.parametrize("seed", range(4))
+def test14b_bbox_tight_under_rotation(seed):
+    set_variant("scalar_rgb")
+    ell, tmin, tmax, xf = bbox_trial(seed)
+    bmin, bmax = np_box(paraboloid(ell, tmin, tmax, xf).bbox())
+    lo, hi = exact_world_aabb(ell, tmin, tmax, xf)
+    ext = (hi - lo).max()
+    assert np.allclose(bmin, lo, atol=1e-4 * ext) and np.allclose(bmax, hi, atol=1e-4 * ext)
 
 
 @pytest.mark.parametrize("tmin,tmax", [(45, 180), (10, 180), (90, 180), (30, 120),
@@ -1061,15 +1137,18 @@ def test15_surface_area(tmin, tmax, ell, s):
     assert got == pytest.approx(closed_form_area(ell, tmin, tmax, s), rel=2e-6)
 
 
-def test15b_surface_area_monte_carlo():
+def test15b_closed_form_area_cross_check():
     """Cross-check of the closed form itself, so that a wrong formula here
-    cannot agree with a wrong plugin: Monte Carlo of |dp_du x dp_dv|."""
-    rng = np.random.default_rng(3)
-    ell, tmin, tmax = 1.7, 30.0, 150.0
-    uu, vv = rng.uniform(0, 1, 200000), rng.uniform(0, 1, 200000)
-    dpu, dpv = central_fd(lambda a, b: param_point(ell, a, b, tmin, tmax), uu, vv)
-    est = np.linalg.norm(np.cross(dpu, dpv), axis=1).mean()
-    assert est == pytest.approx(closed_form_area(ell, tmin, tmax), rel=5e-3)
+    cannot agree with a wrong plugin: quadrature of |dp_du x dp_dv| of the
+    (uv) parameterisation, by central differences."""
+    from scipy.integrate import quad
+    for ell, tmin, tmax in ((1.7, 30.0, 150.0), (0.3, 5.0, 180.0), (2.0, 89.0, 91.0)):
+        def jac(v):
+            dpu, dpv = central_fd(lambda a, b: param_point(ell, a, b, tmin, tmax),
+                                  np.array([0.3]), np.array([v]), h=1e-5)
+            return float(np.linalg.norm(np.cross(dpu, dpv)))
+        area = quad(jac, 0, 1, epsabs=0, epsrel=1e-10, limit=200)[0]
+        assert area == pytest.approx(closed_form_area(ell, tmin, tmax), rel=1e-6)
 
 
 # ---------------------------------------------------------------------------
@@ -1116,7 +1195,7 @@ def test18_good_to_world_accepted(variant):
     180 degrees written as diag(-1, -1, 1), are accepted, also via traverse."""
     for m in ([[-1, 0, 0, 0], [0, -1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]],
               (mi.ScalarTransform4f().translate([1, 2, 3]) @
-               mi.ScalarTransform4f().rotate([1, 1, 0], 33) @
+               mi.ScalarTransform4f().rotate(list(np.array([1, 1, 0]) / np.sqrt(2)), 33) @
                mi.ScalarTransform4f().scale(0.02))):
         mi.load_dict({"type": "paraboloid", "to_world": mi.ScalarTransform4f(m)
                       if isinstance(m, list) else m})
@@ -1155,7 +1234,8 @@ def test20_cuda_variant_rejected():
 # 7. Rendering
 # ---------------------------------------------------------------------------
 
-def ortho_scene(integrator, bsdf, xf, ell=1.0, tmin=45.0, tmax=180.0, res=32, from_below=True):
+def ortho_scene(integrator, bsdf, xf, ell=1.0, tmin=45.0, tmax=180.0, res=32, from_below=True,
+                others=True):
     """Orthographic camera along the mirror's axis, looking at it from below
     (convex side) or from above (concave side), framing the rim."""
     rim = rim_radius(ell, tmin)
@@ -1164,7 +1244,7 @@ def ortho_scene(integrator, bsdf, xf, ell=1.0, tmin=45.0, tmax=180.0, res=32, fr
     cam_local = (mi.ScalarTransform4f().look_at(origin=[0, 0, z0], target=target, up=[0, 1, 0])
                  @ mi.ScalarTransform4f().scale([1.1 * rim, 1.1 * rim, 1]))
     cam = xf.mi() @ cam_local
-    return mi.load_dict({
+    d = {
         "type": "scene", "integrator": integrator,
         "sensor": {"type": "orthographic", "to_world": cam,
                    "sampler": {"type": "stratified", "sample_count": 1, "jitter": False},
@@ -1177,7 +1257,10 @@ def ortho_scene(integrator, bsdf, xf, ell=1.0, tmin=45.0, tmax=180.0, res=32, fr
         "env": {"type": "constant", "radiance": {"type": "rgb", "value": 0.25}},
         "ball": {"type": "sphere", "center": xf.point(np.array([0, 0, 3.0 * ell])).tolist(),
                  "radius": 0.5 * ell * xf.s},
-    })
+    }
+    if not others:      # the mirror alone
+        del d["ball"], d["light"]
+    return mi.load_dict(d)
 
 
 @pytest.mark.parametrize("integrator", [{"type": "path", "max_depth": 5}, {"type": "direct"},
@@ -1213,8 +1296,10 @@ def sensor_rays(sensor, res):
         return np.array(o, np.float64), np.array(d, np.float64), np.array(mt)
     r, _ = sensor.sample_ray(0.0, 0.5, mi.Point2f(np.ascontiguousarray(pos.T, F32)),
                              mi.Point2f(0.5, 0.5))
-    return (np.array(r.o, np.float64).T, np.array(r.d, np.float64).T,
-            np.array(r.maxt, np.float64))
+    o = np.array(r.o, np.float64).T          # (width-1 literals are broadcast)
+    return (np.broadcast_to(o, pos.shape[:1] + (3,)).copy(),
+            np.broadcast_to(np.array(r.d, np.float64).T, pos.shape[:1] + (3,)).copy(),
+            np.broadcast_to(np.array(r.maxt, np.float64), pos.shape[:1]).copy())
 
 
 @pytest.mark.parametrize("from_below,tmax", [(True, 180.0), (False, 180.0), (True, 140.0)],
@@ -1227,7 +1312,7 @@ def test22_aov_depth_and_normal_match_analytic(variant, from_below, tmax):
     xf = Xform.random(rng, scale_range=(0.1, 10), trans=3)
     ell, tmin, res = 0.9, 50.0, 32
     sc = ortho_scene({"type": "aov", "aovs": "dd:depth,nn:sh_normal"}, {"type": "diffuse"},
-                     xf, ell, tmin, tmax, res, from_below)
+                     xf, ell, tmin, tmax, res, from_below, others=False)
     img = np.array(mi.render(sc, spp=1), np.float64)
     names = list(sc.integrator().aov_names())
     iz, inx = names.index("dd.T"), names.index("nn.X")
@@ -1250,7 +1335,8 @@ def test22_aov_depth_and_normal_match_analytic(variant, from_below, tmax):
     cosv = np.einsum("ij,ij->i", nrm[hit], d[hit])
     assert np.all(cosv < 0) if from_below else np.all(cosv > 0)
     # the depth integrator gives the same t
-    sc2 = ortho_scene({"type": "depth"}, {"type": "diffuse"}, xf, ell, tmin, tmax, res, from_below)
+    sc2 = ortho_scene({"type": "depth"}, {"type": "diffuse"}, xf, ell, tmin, tmax, res,
+                      from_below, others=False)
     img2 = np.array(mi.render(sc2, spp=1), np.float64)[..., 0].ravel()
     assert np.all(np.abs(img2[hit] - ref["t"][hit]) <= tol)
     assert np.all(img2[sure & ~ref["hit"]] == 0)

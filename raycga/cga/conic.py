@@ -164,7 +164,7 @@ class ConicHits(NamedTuple):
 
 
 def conic_ray_hits(origins, directions, alpha: float, V: Multivector | None = None,
-                   t_min: float = 0.0) -> ConicHits:
+                   t_min: float = 0.0, theta_range=None) -> ConicHits:
     """Ray-conic intersection (§4.2) and reflection (§4.3) in the algebra.
 
     The conic is ``{V C_alpha(X) ~V : X on the unit sphere}`` for a versor
@@ -197,6 +197,11 @@ def conic_ray_hits(origins, directions, alpha: float, V: Multivector | None = No
         Placement versor (single).
     t_min : float
         Hits with ``t <= t_min`` are ignored.
+    theta_range : (float, float), optional
+        Keep only the patch whose polar angle seen from the focus, measured
+        from ``e1``, lies in ``[theta_min, theta_max]`` degrees (a mirror
+        patch, as the plugins' ``theta_min``/``theta_max``).  C_alpha keeps
+        directions from the origin, so this is tested on ``A'``.
 
     Returns
     -------
@@ -220,6 +225,10 @@ def conic_ray_hits(origins, directions, alpha: float, V: Multivector | None = No
     for P in (A, B):
         p_loc = down(P)
         sheet = (1.0 - alpha * p_loc[..., 0]) > 0
+        if theta_range is not None:
+            c = p_loc[..., 0] / np.linalg.norm(p_loc, axis=-1)
+            sheet &= (c <= np.cos(np.radians(theta_range[0]))) & \
+                     (c >= np.cos(np.radians(theta_range[1])))
         W = conic_transform(P, alpha)
         if V is not None:
             W = (V * W * Vr).grade(1)
@@ -269,7 +278,7 @@ def _placement(ell: float, to_local) -> Multivector:
 
 
 def intersect_conic(origins, directions, alpha: float, ell: float, to_local=None,
-                    t_min: float = 0.0):
+                    t_min: float = 0.0, theta_range=None):
     """Reference ray-conic intersection for the Mitsuba shape plugin.
 
     The surface is, in local coordinates ``y = to_local(x)``, the sheet
@@ -291,6 +300,9 @@ def intersect_conic(origins, directions, alpha: float, ell: float, to_local=None
         ``y = M[:3,:3] x + M[:3,3]`` or as a rotor ``R`` (``Y = R X ~R``).
     t_min : float
         Only hits with ``t > t_min`` count.
+    theta_range : (float, float), optional
+        The mirror patch, in degrees from ``e1`` seen from the focus (see
+        :func:`conic_ray_hits`).
 
     Returns
     -------
@@ -314,5 +326,5 @@ def intersect_conic(origins, directions, alpha: float, ell: float, to_local=None
     (True, 5.375, array([ 0.375, -0.5  ,  0.   ]))
     """
     V = _placement(ell, to_local)
-    res = conic_ray_hits(origins, directions, alpha, V, t_min=t_min)
+    res = conic_ray_hits(origins, directions, alpha, V, t_min=t_min, theta_range=theta_range)
     return res.hit, res.t, res.points, res.normals, res.reflected
