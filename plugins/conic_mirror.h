@@ -15,6 +15,7 @@
 #include <mitsuba/core/logger.h>
 
 #include <cmath>
+#include <limits>
 #include <string>
 
 /// Mitsuba's Throw() needs a class scope; this one names the plugin instead.
@@ -163,26 +164,59 @@ struct ConicMirror {
         z_max = z(theta_min);
     }
 
-    /// World-space bounding box of the patch.
+    /**
+     * Support of the patch along a unit-space direction w: max of w . p over
+     * the patch.  Over phi, w . p(theta, phi) peaks at
+     *   f(theta) = w_z z(theta) + |w_xy| rho(theta) = |w| cos(theta - b) / (1 - alpha cos theta)
+     * with b = atan2(|w_xy|, w_z); f' = 0 where sin(theta - b) = -alpha sin b,
+     * so the maximum is at theta_min, theta_max or one of those two angles.
+     */
+    double support(const double w[3]) const {
+        double s = std::hypot(w[0], w[1]);
+        auto f = [&](double t) {
+            return (w[2] * std::cos(t) + s * std::sin(t)) / (1.0 - alpha * std::cos(t));
+        };
+        double best = std::max(f(theta_min), f(theta_max));
+        double b = std::atan2(s, w[2]), q = -alpha * std::sin(b);
+        if (std::abs(q) <= 1.0) {
+            double c[2] = { b + std::asin(q), b + M_PI - std::asin(q) };
+            for (double t : c) {
+                for (int k = -1; k <= 1; ++k) {
+                    double tk = t + 2.0 * M_PI * k;
+                    if (tk > theta_min && tk < theta_max)
+                        best = std::max(best, f(tk));
+                }
+            }
+        }
+        return best;
+    }
+
+    /// World-space bounding box of the patch: tight, from the support function
+    /// along each world axis (the rows of the unit -> world map).
     template <typename BBox> BBox world_bbox() const {
-        double r, z0, z1;
-        unit_extent(r, z0, z1);
-        BBox box;
-        for (int c = 0; c < 8; ++c) {
-            double p[3] = { (c & 1) ? r : -r, (c & 2) ? r : -r, (c & 4) ? z1 : z0 };
-            using P = typename BBox::Point;
-            P q;
-            for (int i = 0; i < 3; ++i)
-                q[i] = (dr::value_t<P>) (unit_to_world.m[i][0] * p[0] + unit_to_world.m[i][1] * p[1] +
-                                         unit_to_world.m[i][2] * p[2] + unit_to_world.m[i][3]);
-            box.expand(q);
+        using P = typename BBox::Point;
+        using S = dr::value_t<P>;
+        P lo, hi;
+        double ext = 0.0;
+        double h[3][2];
+        for (int i = 0; i < 3; ++i) {
+            double w[3] = { unit_to_world.m[i][0], unit_to_world.m[i][1], unit_to_world.m[i][2] },
+                   mw[3] = { -w[0], -w[1], -w[2] };
+            h[i][0] = unit_to_world.m[i][3] - support(mw);
+            h[i][1] = unit_to_world.m[i][3] + support(w);
+            ext = std::max(ext, h[i][1] - h[i][0]);
         }
         // Pad by a few ulps of the box's size so that float rounding cannot cut the rim.
-        auto ext = box.extents();
-        double pad = 1e-6 * (double) dr::max(ext) + 1e-30;
-        box.min -= (dr::value_t<typename BBox::Point>) pad;
-        box.max += (dr::value_t<typename BBox::Point>) pad;
-        return box;
+        double pad = 1e-6 * ext + 1e-30;
+        for (int i = 0; i < 3; ++i) {
+            // round outwards, so that the box holds the patch in any precision
+            S l = (S) (h[i][0] - pad), u = (S) (h[i][1] + pad);
+            if ((double) l > h[i][0] - pad) l = std::nextafter(l, -std::numeric_limits<S>::infinity());
+            if ((double) u < h[i][1] + pad) u = std::nextafter(u, std::numeric_limits<S>::infinity());
+            lo[i] = l;
+            hi[i] = u;
+        }
+        return BBox(lo, hi);
     }
 
     /**

@@ -97,6 +97,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="tolerance on the radius error, px (default 0.05)")
     v.add_argument("--tol-mean", type=_positive_float, default=0.015,
                    help="tolerance on the mean signed distance, px (default 0.015)")
+    v.add_argument("--max-se-fraction", type=_positive_float, default=None, metavar="F",
+                   help="judge a line's centre and radius only where the circle fit's standard "
+                        "errors are at most F x their tolerances (default: always judge them "
+                        "on arcs of 45 degrees or more)")
     _add_render_options(v)
 
     d = sub.add_parser("demo", help="render and validate the demo scenes (make demo)")
@@ -126,7 +130,8 @@ def cmd_render(args) -> int:
 
 
 def validate_scene(scene_path, *, exr=None, spp=None, resolution=None, variant="llvm_ad_rgb",
-                   params=None, tolerances=None, max_radius=400.0, save=None, progress=True):
+                   params=None, tolerances=None, max_radius=400.0, save=None, progress=True,
+                   max_se_fraction=None):
     """Render (or read) a para-catadioptric scene and validate its line images.
 
     Returns a :class:`ValidationRun` (per-line results of
@@ -156,7 +161,8 @@ def validate_scene(scene_path, *, exr=None, spp=None, resolution=None, variant="
             R.write_exr(img, save)
     tol = V.Tolerances(**{k: v for k, v in (tolerances or {}).items()})
     results = V.validate_line_images(img, cam, [(l.p0, l.p1, l.radius) for l in lines],
-                                     max_radius_px=max_radius, tolerances=tol)
+                                     max_radius_px=max_radius, tolerances=tol,
+                                     max_se_fraction=max_se_fraction)
     return ValidationRun(results=results, tolerances=tol, names=[l.name for l in lines])
 
 
@@ -192,9 +198,9 @@ class ValidationRun:
 def cmd_validate(args) -> int:
     tol = dict(centre_px=args.tol_centre, radius_px=args.tol_radius, mean_signed_px=args.tol_mean)
     run = validate_scene(args.scene, exr=args.exr, spp=args.spp, resolution=args.resolution,
-                             variant=args.variant, params=_scene_params(args.params),
-                             tolerances=tol, max_radius=args.max_radius, save=args.save,
-                             progress=not args.quiet)
+                         variant=args.variant, params=_scene_params(args.params),
+                         tolerances=tol, max_radius=args.max_radius, save=args.save,
+                         progress=not args.quiet, max_se_fraction=args.max_se_fraction)
     print(run.table(title=str(args.scene)))
     if args.json:
         from .render import _atomic

@@ -9,8 +9,11 @@ Runs, at 1024 x 1024 on Dr.Jit's LLVM backend:
    whole scene at semi-latus rectum 0.01, 1 and 100, against the exact
    tolerances (centre and radius 0.02 px, mean signed distance 0.005 px);
 3. ``room.xml``: a room whose edges are the lines, through the exact path,
-   against the shape tolerances (its walls are lit, so the lines stand on a
-   noisy background).
+   against the shape tolerances.  Its walls are lit by the lines, so the
+   bands stand on a noisy, sloping background and many arcs are short: the
+   curve (mean signed distance) is judged on every line, centre and radius
+   only where the circle fit determines them to a third of their tolerance
+   (``max_se_fraction``; the table prints the standard error ``se_c``).
 
 Writes ``<out>/<run>.exr``, ``.png`` and ``.json`` per run and
 ``<out>/summary.json``; prints each table.  Exits 1 if any line fails.
@@ -25,12 +28,12 @@ SHAPE_TOL = dict(centre_px=0.05, radius_px=0.05, mean_signed_px=0.015)
 EXACT_TOL = dict(centre_px=0.02, radius_px=0.02, mean_signed_px=0.005)
 
 RUNS = [
-    # (run name, scene file, scene parameters, tolerances)
-    ("lines_shape_l1", "lines_shape.xml", {"scale": 1}, SHAPE_TOL),
-    ("lines_exact_l0.01", "lines_exact.xml", {"scale": 0.01}, EXACT_TOL),
-    ("lines_exact_l1", "lines_exact.xml", {"scale": 1}, EXACT_TOL),
-    ("lines_exact_l100", "lines_exact.xml", {"scale": 100}, EXACT_TOL),
-    ("room_exact_l1", "room.xml", {"scale": 1}, SHAPE_TOL),
+    # (run name, scene file, scene parameters, tolerances, validator options)
+    ("lines_shape_l1", "lines_shape.xml", {"scale": 1}, SHAPE_TOL, {}),
+    ("lines_exact_l0.01", "lines_exact.xml", {"scale": 0.01}, EXACT_TOL, {}),
+    ("lines_exact_l1", "lines_exact.xml", {"scale": 1}, EXACT_TOL, {}),
+    ("lines_exact_l100", "lines_exact.xml", {"scale": 100}, EXACT_TOL, {}),
+    ("room_exact_l1", "room.xml", {"scale": 1}, SHAPE_TOL, {"max_se_fraction": 1.0 / 3.0}),
 ]
 
 
@@ -51,17 +54,17 @@ def run_demo(out: Path, scenes=None, spp: int = 256, resolution=(1024, 1024),
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     summary, ok = [], True
-    for name, fname, params, tol in runs:
+    for name, fname, params, tol, opts in runs:
         t0 = time.time()
         exr = out / f"{name}.exr"
         print(f"\n== {name}: {fname} {params} at {resolution[0]}x{resolution[1]}, {spp} spp, {variant}")
         run = validate_scene(scenes / fname, spp=spp, resolution=resolution, variant=variant,
-                             params=params, tolerances=tol, save=exr)
+                             params=params, tolerances=tol, save=exr, **opts)
         R.write_png(R.read_exr(exr), exr.with_suffix(".png"))
         print(run.table(title=name))
         ok &= run.passed
         d = run.to_dict(run=name, scene=str(scenes / fname), params=params, spp=spp,
-                        resolution=list(resolution), variant=variant,
+                        resolution=list(resolution), variant=variant, options=opts,
                         seconds=round(time.time() - t0, 2))
         R._atomic(out / f"{name}.json", lambda tmp, d=d: Path(tmp).write_text(json.dumps(d, indent=2)))
         summary.append(d)

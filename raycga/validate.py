@@ -59,8 +59,8 @@ Examples
 >>> bool(abs(res[0].mean_signed_distance) < 0.005 and res[0].centre_error < 0.02)
 True
 >>> print(format_table(res))                            # doctest: +NORMALIZE_WHITESPACE
-line  status  r_px   dx       dy       |dc|    dr       mean_sd  rms     npts  arc_deg  reason
-0     pass    48.64  -0.0015  +0.0051  0.0053  -0.0039  +0.0007  0.0082  37    84
+line  status  r_px   dx       dy       |dc|    dr       mean_sd  se_c    rms     npts  arc_deg  reason
+0     pass    48.64  -0.0015  +0.0051  0.0053  -0.0039  +0.0007  0.0179  0.0082  37    84
 """
 
 from __future__ import annotations
@@ -120,6 +120,8 @@ class LineResult:
     curve points (arc bins), ``n_pixels`` the number of pixels used,
     ``coverage`` the fraction of usable arc bins where the band was detected,
     ``arc_deg`` the angle of the image circle covered by the points.
+    ``centre_se`` and ``radius_se`` are the standard errors of the fitted
+    centre (``hypot`` of both coordinates) and radius.
     """
 
     index: int
@@ -144,6 +146,8 @@ class LineResult:
     arc_deg: float = math.nan
     band_halfwidth_px: float = math.nan
     centre_radius_judged: bool = False
+    centre_se: float = math.nan
+    radius_se: float = math.nan
     sphere_fit_cx: float = math.nan
     sphere_fit_cy: float = math.nan
     sphere_fit_r: float = math.nan
@@ -315,7 +319,11 @@ def _fit_background(kb, o, v, nbins, order=1, min_side=3, pool=1, n_iter=2, clip
 
 
 def _fit_circle(pts):
-    """CircleModel (algebraic) start + geometric least squares refinement."""
+    """CircleModel (algebraic) start + geometric least squares refinement.
+
+    Returns ``(cx, cy, r)`` and their standard errors (from the Gauss-Newton
+    covariance ``s^2 (J^T J)^-1`` with ``s`` the residual RMS), or ``None``.
+    """
     model = CircleModel.from_estimate(pts)
     if not model:
         return None
@@ -325,7 +333,14 @@ def _fit_circle(pts):
         return np.hypot(pts[:, 0] - p[0], pts[:, 1] - p[1]) - p[2]
 
     sol = least_squares(res, c0, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
-    return sol.x
+    dof = max(pts.shape[0] - 3, 1)
+    s2 = float(sol.fun @ sol.fun) / dof
+    try:
+        cov = np.linalg.inv(sol.jac.T @ sol.jac) * s2
+        se = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    except np.linalg.LinAlgError:
+        se = np.full(3, np.inf)
+    return sol.x, se
 
 
 # ----------------------------------------------------------------------------
@@ -336,7 +351,8 @@ def validate_line_images(image, camera: ParaCatadioptricCamera, lines, *,
                          max_radius_px=400.0, tolerances: Tolerances | None = None,
                          gate_margin_px=2.0, crossing_margin_px=1.5, bin_px=2.0,
                          end_trim_px=None, min_points=12, min_coverage=0.8,
-                         min_arc_deg=45.0, keep_points=False, locator="median",
+                         min_arc_deg=45.0, max_se_fraction=None, keep_points=False,
+                         locator="median",
                          background="linear", bg_width_px=3.0, bg_min_pixels=3, bg_pool_bins=1,
                          bg_max_fraction=0.5, min_separable=0.5):
     """Detect and validate the circle image of every line.
@@ -372,6 +388,13 @@ def validate_line_images(image, camera: ParaCatadioptricCamera, lines, *,
         least this angle of the circle (short arcs determine centre and
         radius poorly: errors grow like 1/arc^2 while the curve itself is
         still accurately located); the mean signed distance is always judged.
+    max_se_fraction : float, optional
+        If given, centre and radius are also left unjudged when their standard error
+        from the circle fit (image noise propagated through the fit) exceeds
+        this fraction of their tolerance: then the verdict would measure the
+        noise, not the curve.  A systematic error (a wrong circle detected
+        cleanly) has a small standard error and is judged.  Off by default:
+        a noisy image then fails rather than passes unjudged.
     keep_points : bool
         Store the detected curve points (pixels) in ``LineResult.points``.
     locator : {'median', 'centroid'}
@@ -677,7 +700,8 @@ def validate_line_images(image, camera: ParaCatadioptricCamera, lines, *,
             results.append(LineResult(status="fail", reason="circle fit failed",
                                       coverage=coverage, band_halfwidth_px=hpx_med, **base))
             continue
-        fcx, fcy, fr = map(float, fit)
+        (fcx, fcy, fr), se = map(float, fit[0]), fit[1]
+        se_c, se_r = float(math.hypot(se[0], se[1])), float(se[2])
         sd = np.hypot(pts[:, 0] - li.cx, pts[:, 1] - li.cy) - li.r
         fres = np.hypot(pts[:, 0] - fcx, pts[:, 1] - fcy) - fr
         ang = np.unwrap(np.arctan2(pts[:, 1] - li.cy, pts[:, 0] - li.cx))
@@ -687,7 +711,9 @@ def validate_line_images(image, camera: ParaCatadioptricCamera, lines, *,
         msd = float(sd.mean())
         fails = []
         arc = float(np.degrees(ang.max() - ang.min()))
-        judged = arc >= min_arc_deg
+        well_posed = max_se_fraction is None or (se_c <= max_se_fraction * tol.centre_px
+                                                 and se_r <= max_se_fraction * tol.radius_px)
+        judged = arc >= min_arc_deg and well_posed
         if judged and de > tol.centre_px:
             fails.append(f"centre {de:.4f} > {tol.centre_px:g}")
         if judged and abs(drr) > tol.radius_px:
@@ -695,12 +721,16 @@ def validate_line_images(image, camera: ParaCatadioptricCamera, lines, *,
         if abs(msd) > tol.mean_signed_px:
             fails.append(f"mean signed {msd:+.4f} > {tol.mean_signed_px:g}")
         notes = list(fails)
-        if not judged:
+        if arc < min_arc_deg:
             notes.append(f"arc {arc:.0f} deg < min_arc_deg {min_arc_deg:g}: centre/radius not judged")
+        elif not well_posed:
+            notes.append(f"fit standard error (centre {se_c:.3f}, radius {se_r:.3f} px) > "
+                         f"{max_se_fraction:.2g} x tolerance: centre/radius not judged")
         results.append(LineResult(
             status="fail" if fails else "pass", reason="; ".join(notes),
             centre_radius_judged=judged,
             fit_cx=fcx, fit_cy=fcy, fit_r=fr, dx=dx, dy=dy, centre_error=de, radius_error=drr,
+            centre_se=se_c, radius_se=se_r,
             mean_signed_distance=msd, rms=float(np.sqrt(np.mean(sd ** 2))),
             fit_rms=float(np.sqrt(np.mean(fres ** 2))), n_points=int(pts.shape[0]),
             n_pixels=int(np.count_nonzero(wfit)), coverage=coverage,
@@ -719,7 +749,8 @@ def validate_line_images(image, camera: ParaCatadioptricCamera, lines, *,
 _COLS = [("index", "line", "{:d}"), ("status", "status", "{}"), ("analytic_r", "r_px", "{:.2f}"),
          ("dx", "dx", "{:+.4f}"), ("dy", "dy", "{:+.4f}"), ("centre_error", "|dc|", "{:.4f}"),
          ("radius_error", "dr", "{:+.4f}"), ("mean_signed_distance", "mean_sd", "{:+.4f}"),
-         ("rms", "rms", "{:.4f}"), ("n_points", "npts", "{:d}"), ("arc_deg", "arc_deg", "{:.0f}")]
+         ("centre_se", "se_c", "{:.4f}"), ("rms", "rms", "{:.4f}"), ("n_points", "npts", "{:d}"),
+         ("arc_deg", "arc_deg", "{:.0f}")]
 
 
 def format_table(results, names=None):
@@ -730,8 +761,8 @@ def format_table(results, names=None):
     --------
     >>> print(format_table([LineResult(index=0, status="skipped", reason="demo",
     ...                                analytic_r=500.0)]))  # doctest: +NORMALIZE_WHITESPACE
-    line  status  r_px  dx  dy  |dc|  dr  mean_sd  rms  npts  arc_deg  reason
-    0     skipped 500.00 -  -   -     -   -        -    0     -        demo
+    line  status   r_px    dx  dy  |dc|  dr  mean_sd  se_c  rms  npts  arc_deg  reason
+    0     skipped  500.00  -   -   -     -   -        -     -    0     -        demo
     """
     rows = []
     for r in results:

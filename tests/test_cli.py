@@ -159,6 +159,19 @@ def test_atomic_write_leaves_nothing_on_failure(tmp_path):
     assert files_in(tmp_path) == []
 
 
+def test_atomic_write_gives_ordinary_permissions(tmp_path):
+    """The temporary file is private (mkstemp's 0600); the finished file is not."""
+    import os
+    from raycga.render import _atomic
+
+    old = os.umask(0o022)
+    try:
+        _atomic(tmp_path / "x.json", lambda tmp: Path(tmp).write_text("{}"))
+    finally:
+        os.umask(old)
+    assert (tmp_path / "x.json").stat().st_mode & 0o777 == 0o644
+
+
 def test_llvm_choice_respects_the_user(tmp_path):
     code = "import raycga; s = raycga.llvm_status(); print(s.source, s.path)"
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,

@@ -983,11 +983,14 @@ def test12_rays_starting_on_the_surface(variant):
     ro, rd = xf.inv_point(out["p"]), xf.inv_vector(dirs)
     t1, t2, _ = ref_roots(ro, rd, ell)
     tf = np.where(np.abs(np.nan_to_num(t1)) > np.abs(np.nan_to_num(t2)), t1, t2)
-    th_f = polar_angle_deg(ro + np.nan_to_num(tf)[:, None] * rd)
+    pf = ro + np.nan_to_num(tf)[:, None] * rd
+    th_f = polar_angle_deg(pf)
     far_ok = (tf > 0) & (th_f > tmin + 0.1) & (th_f < tmax - 0.1)
+    cos_f = np.abs(np.einsum("ij,ij->i", ref_normal_local(pf), normalize(rd)))
     eps_self = 16 * K * U * L
     self_hit = raw["t"] <= eps_self
-    far = np.abs(raw["t"] - np.where(far_ok, tf, np.inf)) <= K * U * L / np.abs(cosn).clip(1e-2)
+    far = far_ok & (np.abs(np.nan_to_num(raw["t"] - np.nan_to_num(tf), posinf=np.inf))
+                    <= K * U * L / cos_f.clip(1e-2))
     bad = raw["valid"] & ~self_hit & ~far
     assert not bad.any(), (f"raw ray from the surface: t={raw['t'][bad][:3]}, far root "
                            f"{tf[bad][:3]}")
@@ -1113,17 +1116,15 @@ def test14_bbox(variant, seed):
     assert np.all(bmin >= cw.min(0) - 1e-5 * ext) and np.all(bmax <= cw.max(0) + 1e-5 * ext)
 
 
-@pytest.mark.xfail(strict=True, reason="raycga finding: the world bbox is the AABB of the "
-                   "rotated local box (cylinder x z-range), not of the rotated patch; up to "
-                   "~1.7x larger per axis under rotation (correct but loose)")
-@pytest.mark.parametrize("seed", range(4))
-def test14b_bbox_tight_under_rotation(seed):
-    set_variant("scalar_rgb")
+@pytest.mark.parametrize("seed", range(8))
+def test14b_bbox_tight_under_rotation(variant, seed):
+    """The box is the exact AABB of the rotated patch (not of its rotated local box)."""
     ell, tmin, tmax, xf = bbox_trial(seed)
     bmin, bmax = np_box(paraboloid(ell, tmin, tmax, xf).bbox())
     lo, hi = exact_world_aabb(ell, tmin, tmax, xf)
     ext = (hi - lo).max()
-    assert np.allclose(bmin, lo, atol=1e-4 * ext) and np.allclose(bmax, hi, atol=1e-4 * ext)
+    assert np.all(bmin <= lo) and np.all(bmax >= hi)
+    assert np.allclose(bmin, lo, atol=1e-5 * ext) and np.allclose(bmax, hi, atol=1e-5 * ext)
 
 
 @pytest.mark.parametrize("tmin,tmax", [(45, 180), (10, 180), (90, 180), (30, 120),

@@ -171,3 +171,41 @@ def test_doctests():
         r = doctest.testmod(m, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE,
                             extraglobs={"np": np})
         assert r.failed == 0 and r.attempted > 3
+
+
+def test_standard_errors_are_calibrated(scene):
+    """The circle fit's standard errors describe the scatter of the centre and
+    radius over independent noise draws (within a factor of 2)."""
+    cam, lines, img = scene
+    rng = np.random.default_rng(2024)
+    runs = [validate_line_images(img + rng.normal(0.0, 0.15, img.shape), cam, lines)
+            for _ in range(12)]
+    for k in range(len(lines)):
+        rs = [run[k] for run in runs if np.isfinite(run[k].fit_r)]
+        assert len(rs) >= 10
+        scatter_r = np.std([r.fit_r for r in rs], ddof=1)
+        scatter_c = np.sqrt(np.var([r.fit_cx for r in rs], ddof=1) + np.var([r.fit_cy for r in rs], ddof=1))
+        se_r = np.sqrt(np.mean([r.radius_se ** 2 for r in rs]))
+        se_c = np.sqrt(np.mean([r.centre_se ** 2 for r in rs]))
+        assert 0.5 < scatter_r / se_r < 2.0, (k, scatter_r, se_r)
+        assert 0.5 < scatter_c / se_c < 2.0, (k, scatter_c, se_c)
+
+
+def test_max_se_fraction_leaves_noise_unjudged_but_judges_systematic_errors(scene):
+    cam, lines, img = scene
+    noisy = img + np.random.default_rng(7).normal(0.0, 0.05, img.shape)
+    strict = validate_line_images(noisy, cam, lines)
+    gated = validate_line_images(noisy, cam, lines, max_se_fraction=1 / 3)
+    for a, b in zip(strict, gated):
+        np.testing.assert_equal(a.mean_signed_distance, b.mean_signed_distance)
+        if b.centre_radius_judged:
+            assert max(b.centre_se, b.radius_se) <= 0.05 / 3
+        elif a.centre_radius_judged:
+            assert "standard error" in b.reason
+    assert any(a.centre_radius_judged and not b.centre_radius_judged for a, b in zip(strict, gated))
+    # a clean image of a shifted camera: tiny standard errors, so still judged and failed
+    nominal = _camera()
+    img_s = render_reference(_camera(shift=(0.2, 0.0)), [l + (1.0,) for l in _lines(nominal)], spp=4)
+    res = validate_line_images(img_s, nominal, _lines(nominal), max_se_fraction=1 / 3)
+    judged = _judged(res)
+    assert judged and all(r.status == "fail" for r in judged), format_table(res)
