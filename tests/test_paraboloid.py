@@ -1341,3 +1341,26 @@ def test22_aov_depth_and_normal_match_analytic(variant, from_below, tmax):
     img2 = np.array(mi.render(sc2, spp=1), np.float64)[..., 0].ravel()
     assert np.all(np.abs(img2[hit] - ref["t"][hit]) <= tol)
     assert np.all(img2[sure & ~ref["hit"]] == 0)
+
+
+@pytest.mark.parametrize("v", [v for v in mi.variants() if v.split("_")[0] in ("scalar", "llvm")])
+def test23_every_scalar_and_llvm_variant(v):
+    """The shape and the sensor load, intersect and render in every scalar_* and
+    llvm_* variant the wheel ships (rgb, mono, spectral, polarized)."""
+    if v.startswith("llvm") and not dr.has_backend(dr.JitBackend.LLVM):
+        pytest.fail("Dr.Jit's LLVM backend could not be initialised")
+    mi.set_variant(v)
+    scene = mi.load_dict({"type": "scene", "m": {"type": "paraboloid", "bsdf": {"type": "conductor"}}})
+    si = scene.ray_intersect(mi.Ray3f(mi.Point3f(0.3, 0.2, -5.0), mi.Vector3f(0, 0, 1)))
+    # x^2 + y^2 = 1 + 2 z  ->  z = (0.13 - 1) / 2, t = 5 + z
+    assert float(np.array(si.t).ravel()[0]) == pytest.approx(5.0 - 0.435, abs=1e-5)
+    p = np.array([0.3, 0.2, -0.435])
+    n = p / np.linalg.norm(p) - [0, 0, 1]
+    np.testing.assert_allclose(np.array(si.n).ravel(), n / np.linalg.norm(n), atol=1e-5)
+    lines = mi.load_dict({
+        "type": "scene", "integrator": {"type": "path", "max_depth": 3},
+        "sensor": {"type": "catadioptric", "film": {"type": "hdrfilm", "width": 16, "height": 16},
+                   "sampler": {"type": "independent", "sample_count": 4}},
+        "sky": {"type": "constant"}})
+    img = np.array(mi.render(lines))
+    assert np.isfinite(img).all() and img.max() > 0
