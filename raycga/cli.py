@@ -3,6 +3,8 @@
     raycga render SCENE.xml -o OUT.exr [--spp N] [--resolution WxH] [--variant V]
     raycga validate SCENE.xml [--exr IMAGE.exr] [--json OUT.json] [...]
     raycga demo [--out renders]
+    raycga animate SCENE.xml -o OUTDIR [--keys KEYS] [--scheme S] [--frames N] [...]
+    raycga deform [--out renders]
     raycga plugin-dir
 
 Every command exits 0 on success, 1 when a validation fails, and 2 on bad
@@ -111,6 +113,27 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--variant", default="llvm_ad_rgb")
 
     sub.add_parser("plugin-dir", help="print the folder to pass to 'mitsuba -a'")
+
+    from .motion import SCHEMES
+
+    a = sub.add_parser("animate", help="render a catadioptric rig moved along interpolated "
+                       "key poses, with TUM ground truth and the camera model")
+    a.add_argument("scene", help="Mitsuba XML scene whose first sensor is a 'catadioptric' rig")
+    a.add_argument("-o", "--out", required=True, help="output folder for the frames, "
+                   "groundtruth.txt and camera.json")
+    a.add_argument("--keys", help="key poses: JSON or TUM trajectory (default: a built-in demo)")
+    a.add_argument("--scheme", choices=SCHEMES, help="interpolation scheme (default: the keys "
+                   "file's, else bezier)")
+    a.add_argument("--frames", type=_positive_int, default=24, help="number of frames (default 24)")
+    _add_render_options(a)
+
+    f = sub.add_parser("deform", help="render the mesh-deformation demos (§3.5) to PNG")
+    f.add_argument("--out", default="renders", help="output folder (default: renders)")
+    f.add_argument("--spp", type=_positive_int, default=32, help="samples per pixel (default 32)")
+    f.add_argument("--resolution", type=_resolution, default=(480, 400), metavar="WxH",
+                   help="size of each panel (default 480x400)")
+    f.add_argument("--variant", default="llvm_ad_rgb")
+    f.add_argument("--quiet", action="store_true", help="no progress output")
     return ap
 
 
@@ -227,13 +250,35 @@ def cmd_demo(args) -> int:
                     resolution=args.resolution, variant=args.variant)
 
 
+def cmd_animate(args) -> int:
+    from .animate import render_trajectory
+
+    model = render_trajectory(args.scene, args.out, keys=args.keys, scheme=args.scheme,
+                              frames=args.frames, spp=args.spp, resolution=args.resolution,
+                              variant=args.variant, params=_scene_params(args.params),
+                              progress=not args.quiet)
+    print(f"wrote {len(model['frames'])} frames, groundtruth.txt and camera.json to {args.out} "
+          f"({model['scheme']})")
+    return EXIT_OK
+
+
+def cmd_deform(args) -> int:
+    from .deform import render_demo
+
+    paths = render_demo(out=Path(args.out), spp=args.spp, resolution=args.resolution,
+                        variant=args.variant, progress=not args.quiet)
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return EXIT_OK
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     from .render import RenderError
 
     try:
         return {"render": cmd_render, "validate": cmd_validate, "demo": cmd_demo,
-                "plugin-dir": cmd_plugin_dir}[args.command](args)
+                "plugin-dir": cmd_plugin_dir, "animate": cmd_animate,
+                "deform": cmd_deform}[args.command](args)
     except (UsageError, RenderError, FileNotFoundError, ValueError) as e:
         print(f"raycga {args.command}: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
