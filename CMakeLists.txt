@@ -57,7 +57,7 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
 endif()
 target_link_libraries(raycga_mitsuba INTERFACE "${MI_LIB}" "${DR_CORE}" "${DR_EXTRA}" "${NANOTHREAD}")
 
-set(RAYCGA_PLUGINS paraboloid catadioptric)
+set(RAYCGA_PLUGINS paraboloid spheroid hyperboloid catadioptric)
 foreach(name IN LISTS RAYCGA_PLUGINS)
   add_library(${name} MODULE plugins/${name}.cpp)
   target_link_libraries(${name} PRIVATE raycga_mitsuba)

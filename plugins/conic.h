@@ -1,7 +1,9 @@
 /*
  * raycga/plugins/conic.h -- the conic transform C_alpha, in closed form, for
- * every raycga Mitsuba plugin (the `paraboloid` shape and the `catadioptric`
- * sensor call these routines; nothing else intersects a conic mirror).
+ * every raycga Mitsuba plugin (the conic mirror shapes `paraboloid`,
+ * `spheroid` and `hyperboloid`, one class in conic_shape.h, and the
+ * `catadioptric` sensor call these routines; nothing else intersects a conic
+ * mirror).
  *
  * Reference: R. Wareham, J. Cameron, J. Lasenby, "Applications of Conformal
  * Geometric Algebra in Computer Vision and Graphics", section 4.  The Python
@@ -167,6 +169,66 @@ Vector3 sphere_point(const Vector3 &o, const Vector3 &d, const Value &alpha, con
     auto [exists, y_p, y_m] = sphere_meets(o, d, alpha);
     (void) exists;
     return dr::select(root < Value(0), y_m, y_p);
+}
+
+/**
+ * The implicit quadric of the conic in unit space, in a form without
+ * cancellation, and half its gradient:
+ *
+ *     g(p) = |p|^2 - (1 + alpha p_z)^2
+ *          = p_x^2 + p_y^2 + ((1 - alpha) p_z - 1) ((1 + alpha) p_z + 1),
+ *     grad g / 2 = p - alpha (1 + alpha p_z) e_z.
+ *
+ * g = 0 on both sheets of the hyperboloid; near a hit on the focus's sheet
+ * (|p| = 1 + alpha p_z) grad g / 2 = |p| (p/|p| - alpha e_z) is |p| times the
+ * mapped tangent plane's normal.  The rounding error of g is a few ulps of
+ * max(p_x^2 + p_y^2, |p_z|, 1), so a point's distance from the surface,
+ * g / |grad g|, is known to about a unit roundoff of |p| everywhere --
+ * also where c_alpha is ill-conditioned (1 - alpha y_z small: far from the
+ * focus, near the hyperboloid's asymptotes or a long ellipsoid's far vertex),
+ * which is why hits are refined with it.
+ */
+template <typename Value, typename Vector3>
+std::pair<Value, Vector3> conic_implicit(const Vector3 &p, const Value &alpha) {
+    Value m = dr::fmsub(Value(1) - alpha, p.z(), Value(1)),
+          s = dr::fmadd(Value(1) + alpha, p.z(), Value(1)),
+          g = dr::fmadd(p.x(), p.x(), dr::fmadd(p.y(), p.y(), m * s));
+    Vector3 half_grad(p.x(), p.y(), dr::fnmadd(alpha, dr::fmadd(alpha, p.z(), Value(1)), p.z()));
+    return { g, half_grad };
+}
+
+/**
+ * One Newton step on g(o + t d) = 0 from a hit t of intersect_conic: t's
+ * error after c_alpha (which maps the unit roundoff of the sphere point to
+ * about (1 - alpha y_z)^-1 ulps of the hit) becomes a few ulps of the hit's
+ * distance, divided by the incidence cosine.  Steps that are not small
+ * (grazing rays, where g' ~ 0), not finite, or that would leave (0, maxt]
+ * are not taken.
+ */
+template <typename Value, typename Vector3>
+Value refine_conic_hit(const Vector3 &o, const Vector3 &d, const Value &alpha, const Value &t,
+                       const Value &maxt) {
+    Vector3 p = dr::fmadd(d, t, o);
+    auto [g, half_grad] = conic_implicit(p, alpha);
+    Value dg = dr::dot(half_grad, d);                      // g'(t) / 2
+    Value step = g * dr::rcp(2.f * dg);
+    Value t_new = t - step;
+    // |step d| <= 1e-3 (|p| + 1), squared
+    dr::mask_t<Value> ok = dr::isfinite(step) &&
+                           dr::square(step) * dr::squared_norm(d) <=
+                               Value(1e-6) * (dr::squared_norm(p) + Value(1)) &&
+                           t_new > Value(0) && t_new <= maxt;
+    return dr::select(ok, t_new, t);
+}
+
+/// Moves a point that is near the surface onto it along grad g (one Newton
+/// step of g along its gradient: the move is normal to the surface, so a
+/// point's position along the surface is kept; see conic_implicit).
+template <typename Value, typename Vector3>
+Vector3 project_to_conic(const Vector3 &p, const Value &alpha) {
+    auto [g, half_grad] = conic_implicit(p, alpha);
+    Value k = g * dr::rcp(4.f * dr::squared_norm(half_grad));
+    return dr::select(dr::isfinite(k), dr::fnmadd(half_grad, 2.f * k, p), p);
 }
 
 /// Polar radius r(theta) = 1/(1 - alpha cos theta) and its theta-derivative.

@@ -2,8 +2,9 @@
  * raycga/plugins/conic_mirror.h -- what every raycga conic mirror needs besides
  * the conic transform itself (conic.h): its parameters, checked, and the
  * transforms between world space and unit space (focus at the origin, axis +z,
- * semi-latus rectum 1).  Shared by the `paraboloid` shape and the
- * `catadioptric` sensor, so that both read the same mirror the same way.
+ * semi-latus rectum 1).  Shared by the conic mirror shapes (`paraboloid`,
+ * `spheroid`, `hyperboloid`: conic_shape.h) and the `catadioptric` sensor, so
+ * that all of them read the same mirror the same way.
  */
 #pragma once
 
@@ -14,9 +15,11 @@
 #include <mitsuba/core/bbox.h>
 #include <mitsuba/core/logger.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
+#include <vector>
 
 /// Mitsuba's Throw() needs a class scope; this one names the plugin instead.
 #define RAYCGA_THROW(...)                                                      \
@@ -68,14 +71,59 @@ struct ConicMirror {
     double cos_min() const { return std::cos(theta_max); }
     double cos_max() const { return std::cos(theta_min); }
 
-    /// Polar angle below which the conic has no point of the focus's sheet.
+    /// Polar angle below which the conic has no point of the focus's sheet:
+    /// the half-angle acos(1/alpha) of the asymptotic cone for alpha >= 1 (the
+    /// paraboloid's limit, 0, is its point at infinity), none for alpha < 1.
     static double theta_limit(double alpha) {
         return alpha >= 1.0 ? std::acos(1.0 / alpha) : 0.0;
+    }
+
+    /// Default theta_min in degrees, one rule for every eccentricity: a quarter
+    /// of the way from the limit to 180, i.e. 45 degrees for alpha <= 1 and
+    /// acos(1/alpha) + (180 - acos(1/alpha)) / 4 for the hyperboloid
+    /// (continuous in alpha; 90 degrees for alpha = 2).
+    static double default_theta_min_deg(double alpha) {
+        double limit = theta_limit(alpha) * 180.0 / M_PI;
+        return limit + 0.25 * (180.0 - limit);
+    }
+
+    /**
+     * The admissible eccentricities of one plugin: [lo, hi] with each end open
+     * or closed; lo == hi (both closed) fixes alpha, which is then not a
+     * property (the paraboloid).
+     */
+    struct EccentricityRange {
+        double lo, hi;
+        bool lo_closed, hi_closed;
+        double default_value;
+        const char *hint;   ///< appended to the error message
+        bool fixed() const { return lo == hi; }
+    };
+
+    /// Reads and checks `eccentricity` (unless the range fixes it).
+    template <typename Props>
+    static double read_eccentricity(const std::string &plugin, const Props &props,
+                                    const EccentricityRange &range) {
+        if (range.fixed())
+            return range.lo;
+        double a = props.template get<double>("eccentricity", range.default_value);
+        bool ok = std::isfinite(a) && (range.lo_closed ? a >= range.lo : a > range.lo) &&
+                  (range.hi_closed ? a <= range.hi : a < range.hi);
+        if (!ok) {
+            std::string hi = std::isfinite(range.hi)
+                ? tfm::format("%g%s", range.hi, range.hi_closed ? "]" : ")") : std::string("inf)");
+            RAYCGA_THROW("%s: 'eccentricity' must be a finite number in %s%g, %s (got %g)%s",
+                         plugin, range.lo_closed ? "[" : "(", range.lo, hi, a,
+                         range.hint ? range.hint : "");
+        }
+        return a;
     }
 
     /**
      * Reads `semi_latus_rectum`, `theta_min`, `theta_max` (degrees).  `alpha` is
      * given by the plugin.  Throws with the parameter's name on bad values.
+     * theta_min may be 0 for alpha < 1 (the far vertex is a point of the
+     * surface); for alpha >= 1 it must exceed theta_limit(alpha).
      */
     template <typename Props>
     void read(const std::string &plugin, const Props &props, double alpha_,
@@ -91,14 +139,17 @@ struct ConicMirror {
         double tmin = props.template get<double>("theta_min", theta_min_default_deg),
                tmax = props.template get<double>("theta_max", theta_max_default_deg);
         double limit = theta_limit(alpha) * 180.0 / M_PI;
-        if (!(std::isfinite(tmin) && std::isfinite(tmax) && tmin > limit && tmin < tmax &&
-              tmax <= 180.0))
-            RAYCGA_THROW("%s: need %g < theta_min < theta_max <= 180 degrees for "
+        bool closed = alpha < 1.0;   // theta = 0 is on the surface (ellipse, sphere)
+        if (!(std::isfinite(tmin) && std::isfinite(tmax) &&
+              (closed ? tmin >= 0.0 : tmin > limit) && tmin < tmax && tmax <= 180.0))
+            RAYCGA_THROW("%s: need %g %s theta_min < theta_max <= 180 degrees for "
                            "eccentricity %g (got theta_min = %g, theta_max = %g); theta is the "
-                           "polar angle seen from the focus, measured from the axis (+z)",
-                           plugin, limit, alpha, tmin, tmax);
+                           "polar angle seen from the focus, measured from the axis (+z)%s",
+                           plugin, limit, closed ? "<=" : "<", alpha, tmin, tmax,
+                           alpha > 1.0 ? ", and the sheet around the focus has "
+                                         "theta > acos(1/eccentricity)" : "");
         theta_min = tmin * M_PI / 180.0;
-        theta_max = tmax * M_PI / 180.0;
+        theta_max = tmax == 180.0 ? M_PI : tmax * M_PI / 180.0;   // exactly pi at the vertex
         param_alpha = (float) alpha;
         param_ell = (float) ell;
         param_theta_min = (float) tmin;
@@ -222,7 +273,11 @@ struct ConicMirror {
     /**
      * Area of the patch in world units: 2 pi int r sin(t) sqrt(r^2 + r'^2) dt
      * (surface of revolution, polar form about the focus), by 32-point
-     * Gauss-Legendre quadrature on each of 8 panels in theta.
+     * Gauss-Legendre quadrature on panels in theta: 8 equal ones, refined
+     * geometrically where q = 1 - alpha cos(theta) is small (the integrand
+     * grows like q^-3 towards the hyperboloid's asymptotic cone and near the
+     * far vertex of a long ellipsoid), so that q varies by at most a factor 2
+     * over a panel.  Relative error ~1e-12 down to 0.01 degrees from the cone.
      */
     double surface_area() const {
         // Gauss-Legendre nodes and weights by Newton's method on P_n.
@@ -251,10 +306,24 @@ struct ConicMirror {
             double r = q, dr_ = -alpha * s * q * q;
             return r * s * std::sqrt(r * r + dr_ * dr_);
         };
+        // Panel ends: 8 equal panels, and the angles where q doubles (q grows
+        // with theta on [0, pi]).
+        std::vector<double> ends;
         const int panels = 8;
-        double h = (theta_max - theta_min) / panels, sum = 0.0;
-        for (int p = 0; p < panels; ++p) {
-            double mid = theta_min + (p + 0.5) * h, half = 0.5 * h;
+        for (int p = 0; p <= panels; ++p)
+            ends.push_back(theta_min + (theta_max - theta_min) * p / panels);
+        if (alpha > 0.0) {
+            double q0 = 1.0 - alpha * std::cos(theta_min), q1 = 1.0 - alpha * std::cos(theta_max);
+            for (double q = 2.0 * q0; q < q1 && ends.size() < 2000; q *= 2.0) {
+                double t = std::acos(std::min(1.0, std::max(-1.0, (1.0 - q) / alpha)));
+                if (t > theta_min && t < theta_max)
+                    ends.push_back(t);
+            }
+        }
+        std::sort(ends.begin(), ends.end());
+        double sum = 0.0;
+        for (size_t p = 0; p + 1 < ends.size(); ++p) {
+            double mid = 0.5 * (ends[p] + ends[p + 1]), half = 0.5 * (ends[p + 1] - ends[p]);
             for (int i = 0; i < n; ++i)
                 sum += w[i] * half * f(mid + half * x[i]);
         }

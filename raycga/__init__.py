@@ -17,7 +17,7 @@ __version__ = "0.1.0"
 __all__ = ["plugin_dir", "plugin_names", "llvm_status", "PLUGINS"]
 
 #: The Mitsuba plugins raycga builds.
-PLUGINS = ("paraboloid", "catadioptric")
+PLUGINS = ("paraboloid", "spheroid", "hyperboloid", "catadioptric")
 
 _llvm.configure()
 llvm_status = _llvm.status
