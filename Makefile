@@ -42,6 +42,8 @@ test: $(BUILT)
 
 bench: $(BUILT)
 	$(BIN)/python benchmarks/bench_cga.py
+	$(BIN)/python benchmarks/bench_deform.py
+	$(BIN)/python benchmarks/bench_mirrors.py
 
 clean:
 	rm -rf build $(VENV) raycga/plugins/*.so

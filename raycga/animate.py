@@ -253,6 +253,10 @@ def camera_model(sensor) -> dict:
         raise ValueError(f"the scene's sensor is '{sensor.class_name()}', not a 'catadioptric' "
                          "rig (raycga animate moves the catadioptric sensor)")
     p = mi.traverse(sensor)
+    if "width" not in p:
+        raise ValueError("raycga animate moves the para-catadioptric rig (the 'catadioptric' "
+                         "sensor with its orthographic camera); this sensor has a perspective "
+                         "camera, whose camera model animate does not write yet")
     film = sensor.film()
     W, H = (int(v) for v in film.size())
     alpha = float(p["eccentricity"])

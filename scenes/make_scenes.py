@@ -11,15 +11,40 @@
 - ``lines_exact.xml``: the same rig as one ``catadioptric`` sensor (camera and
   mirror in one; the exact path).
 - ``room.xml``: a room whose edges are emissive lines, seen by the exact rig.
+- ``hyper_lines_exact.xml`` / ``hyper_lines_shape.xml``: the hyper-catadioptric
+  rig over the same lines: a hyperboloid (eccentricity 1.5, semi-latus rectum
+  5/12, theta 60..180, so that the foci are 1 apart) and a perspective camera
+  at its second focus (0, 0, -1) looking up (+z), as one ``catadioptric``
+  sensor (exact) or as Mitsuba's ``perspective`` sensor and a ``hyperboloid``
+  shape with a perfect ``conductor`` (shape).
+- ``ellipsoid_lines_exact.xml`` / ``ellipsoid_lines_shape.xml``: the
+  ellipsoidal rig over the same lines: a spheroid (eccentricity 0.5,
+  semi-latus rectum 3/4, theta 90..180: the bowl below the focus; foci 1
+  apart) and a perspective camera at its second focus (0, 0, 1) looking down
+  (-z) into it; it sees the upper hemisphere through the focus.
 
-Every file takes ``$scale`` (the semi-latus rectum in world units, default 1),
-``$spp`` and ``$res``; the validator reads the lines back from the scene itself.
+Every file takes ``$scale`` (the rig's size: world units per unit of the
+mirror frame, default 1), ``$spp`` and ``$res``; the validator reads the lines
+back from the scene itself.  The perspective rigs have their foci exactly 1
+apart so that the shape scenes can put Mitsuba's camera (which allows no scale
+in its transform) at ``0, 0, -$scale`` or ``0, 0, $scale``; their near clip,
+1e-5, holds for ``$scale`` >= 1e-4.
 """
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+
+
+def _rigs():
+    """raycga/rigs.py (numpy only), loaded without the package (no Mitsuba)."""
+    spec = importlib.util.spec_from_file_location("_raycga_rigs",
+                                                  HERE.parent / "raycga" / "rigs.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 #: Mirror: semi-latus rectum 1 (scaled by $scale), theta in [45, 180] degrees;
 #: the rim radius is cot(22.5 deg) = 2.4142, which the image width spans.
@@ -179,6 +204,78 @@ def room_xml() -> str:
     return "\n".join(out) + "\n"
 
 
+#: The perspective rigs: (eccentricity, semi-latus rectum, theta_min); the foci
+#: are 1 apart (2 alpha l / |alpha^2 - 1| = 1).
+HYPER = (1.5, 5.0 / 12.0, 60.0)
+ELLIPSOID = (0.5, 0.75, 90.0)
+
+
+def _conic_params(alpha: float, ell: float, theta_min: float, indent: str = "        ") -> str:
+    return "\n".join(indent + line for line in (
+        f'<float name="eccentricity" value="{alpha:.17g}"/>',
+        f'<float name="semi_latus_rectum" value="{ell:.17g}"/>',
+        f'<float name="theta_min" value="{theta_min:.17g}"/>',
+        '<float name="theta_max" value="180"/>'))
+
+
+def focal_exact_rig(name: str, rig) -> str:
+    alpha, ell, theta_min = rig
+    f2 = 2.0 * alpha * ell / (1.0 - alpha * alpha)
+    where = "below the mirror, looking up (+z)" if f2 < 0 else "above the bowl, looking down (-z)"
+    return HEADER + f'''    <!-- The {name} rig as one sensor: a perspective camera at the second
+         focus (0, 0, {f2:.15g}) {where}, and the analytic mirror;
+         the reflected rays start exactly on the mirror.  Default fov: the
+         mirror just fills the image width. -->
+    <integrator type="path"><integer name="max_depth" value="3"/></integrator>
+    <sensor type="catadioptric" id="camera">
+{_conic_params(alpha, ell, theta_min)}
+        <transform name="to_world"><scale value="$scale"/></transform>
+{FILM}
+    </sensor>
+    <include filename="lines.xml"/>
+</scene>
+'''
+
+
+def focal_shape_rig(name: str, rig) -> str:
+    alpha, ell, theta_min = rig
+    f2 = 2.0 * alpha * ell / (1.0 - alpha * alpha)
+    assert abs(abs(f2) - 1.0) < 1e-12
+    fov = _rigs().default_fov(alpha, ell, theta_min, 180.0, (0.0, 0.0, f2))
+    kind = "hyperboloid" if alpha > 1.0 else "spheroid"
+    # Mitsuba's camera: image u along -left, v along -up.  Looking up: u = +x,
+    # v = +y (up = -y); looking down: u = +x, v = -y (up = +y), as the sensor.
+    if f2 < 0:
+        origin, up = "0, 0, -$scale", "0, -1, 0"
+        flip = ""
+    else:
+        origin, up = "0, 0, $scale", "0, 1, 0"
+        flip = '\n        <boolean name="flip_normals" value="true"/>  <!-- seen from inside -->'
+    return HEADER + f'''    <!-- The {name} rig of Mitsuba parts: a perspective camera at the
+         second focus (0, 0, {f2:.15g}) times $scale, looking at the focus, with
+         the catadioptric sensor's default field of view (the mirror just fills
+         the width), and a {kind} mirror with a perfect conductor. -->
+    <integrator type="path"><integer name="max_depth" value="3"/></integrator>
+    <sensor type="perspective">
+        <float name="fov" value="{fov:.17g}"/>
+        <string name="fov_axis" value="x"/>
+        <float name="near_clip" value="1e-5"/>
+        <float name="far_clip" value="1e6"/>
+        <transform name="to_world">
+            <lookat origin="{origin}" target="0, 0, 0" up="{up}"/>
+        </transform>
+{FILM}
+    </sensor>
+    <shape type="{kind}" id="mirror">
+{_conic_params(alpha, ell, theta_min)}
+        <transform name="to_world"><scale value="$scale"/></transform>{flip}
+        <bsdf type="conductor"><string name="material" value="none"/></bsdf>
+    </shape>
+    <include filename="lines.xml"/>
+</scene>
+'''
+
+
 def main() -> None:
     files = {
         "lines.xml": lines_xml(),
@@ -187,6 +284,10 @@ def main() -> None:
         "room_geometry.xml": room_xml(),
         "room.xml": exact_rig("room_geometry.xml",
                               '<integrator type="path"><integer name="max_depth" value="4"/></integrator>'),
+        "hyper_lines_exact.xml": focal_exact_rig("hyper-catadioptric", HYPER),
+        "hyper_lines_shape.xml": focal_shape_rig("hyper-catadioptric", HYPER),
+        "ellipsoid_lines_exact.xml": focal_exact_rig("ellipsoidal", ELLIPSOID),
+        "ellipsoid_lines_shape.xml": focal_shape_rig("ellipsoidal", ELLIPSOID),
     }
     for name, text in files.items():
         (HERE / name).write_text(text)

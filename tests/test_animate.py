@@ -251,3 +251,15 @@ def test_rerun_replaces_a_longer_earlier_sequence(tmp_path):
         "camera.json", "frame_0000.exr", "frame_0000.png", "frame_0001.exr", "frame_0001.png",
         "groundtruth.txt", "notes.txt"]
     assert len(read_tum(out / "groundtruth.txt")[0]) == 2
+
+
+def test_perspective_rig_is_refused_with_a_clear_message(tmp_path):
+    import subprocess
+    import sys
+    scene = Path(__file__).resolve().parent.parent / "scenes" / "hyper_lines_exact.xml"
+    out = tmp_path / "seq"
+    r = subprocess.run([sys.executable, "-m", "raycga", "animate", str(scene), "-o", str(out),
+                        "--frames", "2", "--spp", "1", "--resolution", "32x32", "--quiet"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert "perspective" in r.stderr and not out.exists()
