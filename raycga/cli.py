@@ -5,6 +5,7 @@
     raycga demo [--out renders]
     raycga animate SCENE.xml -o OUTDIR [--keys KEYS] [--scheme S] [--frames N] [...]
     raycga deform [--out renders]
+    raycga groundtruth SCENE.xml -o GT.exr [--resolution WxH] [--variant V]
     raycga plugin-dir
 
 Every command exits 0 on success, 1 when a validation fails, and 2 on bad
@@ -113,6 +114,17 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--variant", default="llvm_ad_rgb")
 
     sub.add_parser("plugin-dir", help="print the folder to pass to 'mitsuba -a'")
+
+    g = sub.add_parser("groundtruth", help="write the per-pixel ground truth of a scene's "
+                       "catadioptric sensor (viewing rays, mirror hits, depth, mask) as a "
+                       "multi-layer EXR")
+    g.add_argument("scene", help="Mitsuba XML scene whose first sensor is 'catadioptric'")
+    g.add_argument("-o", "--output", required=True, help="output .exr")
+    g.add_argument("--resolution", type=_resolution, metavar="WxH",
+                   help="film resolution (default: the scene's)")
+    g.add_argument("--variant", default="llvm_ad_rgb")
+    g.add_argument("-D", dest="params", action="append", metavar="NAME=VALUE",
+                   help="scene parameter ($NAME in the XML), repeatable")
 
     from .motion import SCHEMES
 
@@ -262,6 +274,21 @@ def cmd_animate(args) -> int:
     return EXIT_OK
 
 
+def cmd_groundtruth(args) -> int:
+    from . import render as R
+    from .groundtruth import write_groundtruth
+
+    out = Path(args.output)
+    if out.suffix.lower() != ".exr":
+        raise UsageError(f"output must be an .exr file (got '{out}')")
+    R.set_variant(args.variant)
+    scene = R.load_scene(args.scene, args.resolution, **_scene_params(args.params))
+    gt = write_groundtruth(scene, out)
+    print(f"wrote {out}: {gt['mask'].shape[1]}x{gt['mask'].shape[0]}, "
+          f"{int(gt['mask'].sum())} mirror pixels")
+    return EXIT_OK
+
+
 def cmd_deform(args) -> int:
     from .deform import render_demo
 
@@ -278,7 +305,7 @@ def main(argv=None) -> int:
     try:
         return {"render": cmd_render, "validate": cmd_validate, "demo": cmd_demo,
                 "plugin-dir": cmd_plugin_dir, "animate": cmd_animate,
-                "deform": cmd_deform}[args.command](args)
+                "deform": cmd_deform, "groundtruth": cmd_groundtruth}[args.command](args)
     except (UsageError, RenderError, FileNotFoundError, ValueError) as e:
         print(f"raycga {args.command}: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

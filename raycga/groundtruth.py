@@ -31,7 +31,7 @@ scene proper; a scene that also holds the mirror shape at the sensor's mirror
 would be hit at depth ~0.
 
 Use from Python (:func:`groundtruth`, :func:`write_groundtruth`,
-:func:`read_groundtruth`) or ``python -m raycga.groundtruth SCENE.xml -o GT.exr``.
+:func:`read_groundtruth`) or ``raycga groundtruth SCENE.xml -o GT.exr``.
 """
 from __future__ import annotations
 
@@ -165,34 +165,10 @@ def read_groundtruth(path: str | os.PathLike) -> dict:
 
 
 def main(argv=None) -> int:
-    from .render import DEFAULT_VARIANT, RenderError, load_scene, parse_resolution, set_variant
+    """``python -m raycga.groundtruth ...`` is ``raycga groundtruth ...``."""
+    from .cli import main as cli_main
 
-    p = argparse.ArgumentParser(prog="python -m raycga.groundtruth",
-                                description="Write the per-pixel ground truth of a scene's "
-                                            "catadioptric sensor as a multi-layer EXR.")
-    p.add_argument("scene")
-    p.add_argument("-o", "--output", required=True)
-    p.add_argument("--resolution", metavar="WxH")
-    p.add_argument("--variant", default=DEFAULT_VARIANT)
-    p.add_argument("-D", dest="params", action="append", metavar="NAME=VALUE", default=[])
-    a = p.parse_args(argv)
-    try:
-        params = {}
-        for kv in a.params:
-            if "=" not in kv:
-                raise ValueError(f"scene parameter must be NAME=VALUE (got '{kv}')")
-            k, v = kv.split("=", 1)
-            params[k] = v
-        res = parse_resolution(a.resolution) if a.resolution else None
-        set_variant(a.variant)
-        scene = load_scene(a.scene, res, **params)
-        gt = write_groundtruth(scene, a.output)
-    except (RenderError, ValueError, OSError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    print(f"wrote {a.output}: {gt['mask'].shape[1]}x{gt['mask'].shape[0]}, "
-          f"{int(gt['mask'].sum())} mirror pixels")
-    return 0
+    return cli_main(["groundtruth", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

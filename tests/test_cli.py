@@ -181,3 +181,18 @@ def test_llvm_choice_respects_the_user(tmp_path):
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, env=env)
     source, path = r.stdout.split()
     assert source in ("system", "karellen-llvm-core") and Path(path).is_file()
+
+
+def test_groundtruth_command(tmp_path):
+    out = tmp_path / "gt.exr"
+    r = run("groundtruth", SCENES / "hyper_lines_exact.xml", "-o", out, "--resolution", "64x64",
+            "--variant", "scalar_rgb")
+    assert r.returncode == 0, r.stderr
+    from raycga.groundtruth import read_groundtruth
+    gt = read_groundtruth(out)
+    assert gt["mask"].shape == (64, 64) and 0 < gt["mask"].sum() < 64 * 64
+    assert np.isfinite(gt["depth"][gt["mask"] > 0]).any()
+    # bad input: not a catadioptric sensor; nothing written
+    bad = tmp_path / "bad.exr"
+    r = run("groundtruth", SCENES / "lines_shape.xml", "-o", bad, "--resolution", "32x32")
+    assert r.returncode == 2 and "catadioptric" in r.stderr and not bad.exists()
