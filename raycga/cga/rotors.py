@@ -571,10 +571,12 @@ def apply_to_points(V: Multivector, x, lam: float = 1.0) -> np.ndarray:
         k = 0.5 * (Mn[3] + Mn[4])
         if np.all(np.abs(Mn - k * np.array([0, 0, 0, 1.0, 1.0])) <= 1e-13 * np.abs(M).max()):
             w = cc[3]                               # = 1/k for a normalised versor
-            Y = x @ (rows[:3].T * (lam / w))
-            Y += cc[:3] * (lam / w)
-            return Y
-        Y = x @ rows.T
+            # As (3, 3) @ (3, N): OpenBLAS runs an (N, 3) @ (3, 3) product (inner
+            # dimension 3) up to 30x slower, and erratically so on a busy machine.
+            Y = (rows[:3] * (lam / w)) @ x.reshape(-1, 3).T
+            Y += (cc[:3] * (lam / w))[:, None]
+            return Y.T.reshape(x.shape)
+        Y = (rows @ x.reshape(-1, 3).T).T.reshape(x.shape[:-1] + (4,))   # see above
         Y += np.einsum("...i,...i->...", x, x)[..., None] * bb
         Y += cc
     else:
