@@ -305,6 +305,13 @@ class ParaCatadioptricCamera:
         return cls(ell, theta_min, theta_max,
                    np.eye(4) if to_local is None else to_local, A, (W, H))
 
+    def unified(self):
+        """The same camera in the unified (cv2.omnidir) model, ``xi = 1``:
+        :meth:`raycga.omnidir.UnifiedCamera.from_para`."""
+        from raycga.omnidir import UnifiedCamera
+
+        return UnifiedCamera.from_para(self)
+
     # ------------------------------------------------------------------ basic maps
     @property
     def scale_px(self):

@@ -87,19 +87,24 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("-o", "--output", required=True, help="output .exr (a .png preview is written beside)")
     _add_render_options(r)
 
-    v = sub.add_parser("validate", help="validate the line images of a para-catadioptric scene")
-    v.add_argument("scene", help="Mitsuba XML scene (a para-catadioptric rig of emissive lines)")
+    v = sub.add_parser("validate", help="validate the line images (circles, conics) of a central "
+                                        "catadioptric scene")
+    v.add_argument("scene", help="Mitsuba XML scene (a central catadioptric rig of emissive lines)")
     v.add_argument("--exr", help="validate this image instead of rendering the scene")
     v.add_argument("--json", help="write the table as JSON to this file")
     v.add_argument("--save", help="also write the rendered image to this .exr")
-    v.add_argument("--max-radius", type=_positive_float, default=400.0,
-                   help="validate lines whose image circle has at most this radius, px (default 400)")
+    v.add_argument("--max-radius", type=_positive_float, default=None,
+                   help="validate lines whose image circle has at most this radius, px (default "
+                        "400; conics: the smallest radius of curvature, default no limit)")
     v.add_argument("--tol-centre", type=_positive_float, default=0.05,
                    help="tolerance on the centre error, px (default 0.05)")
     v.add_argument("--tol-radius", type=_positive_float, default=0.05,
                    help="tolerance on the radius error, px (default 0.05)")
     v.add_argument("--tol-mean", type=_positive_float, default=0.015,
                    help="tolerance on the mean signed distance, px (default 0.015)")
+    v.add_argument("--tol-shape", type=_positive_float, default=0.05,
+                   help="tolerance on the conic shape error (hyperbolic, ellipsoidal rigs), px "
+                        "(default 0.05)")
     v.add_argument("--max-se-fraction", type=_positive_float, default=None, metavar="F",
                    help="judge a line's centre and radius only where the circle fit's standard "
                         "errors are at most F x their tolerances (default: always judge them "
@@ -161,11 +166,16 @@ def cmd_render(args) -> int:
     R.write_exr(img, out)
     R.write_png(img, out.with_suffix(".png"))
     print(f"wrote {out} and {out.with_suffix('.png')} ({img.shape[1]}x{img.shape[0]})")
+    from .omnidir import write_render_sidecar
+
+    side = write_render_sidecar(scene, out)     # central catadioptric rigs only
+    if side is not None:
+        print(f"wrote {side} (the rig's unified camera model, cv2.omnidir convention)")
     return EXIT_OK
 
 
 def validate_scene(scene_path, *, exr=None, spp=None, resolution=None, variant="llvm_ad_rgb",
-                   params=None, tolerances=None, max_radius=400.0, save=None, progress=True,
+                   params=None, tolerances=None, max_radius=None, save=None, progress=True,
                    max_se_fraction=None):
     """Render (or read) a para-catadioptric scene and validate its line images.
 
@@ -219,6 +229,8 @@ class ValidationRun:
         t = self.tolerances
         head = (f"{title}\ntolerances: centre {t.centre_px:g} px, radius {t.radius_px:g} px, "
                 f"mean signed distance {t.mean_signed_px:g} px")
+        if any(r.model == "unified" for r in self.results):
+            head += f", conic shape {t.shape_px:g} px"
         return head + "\n" + V.format_table(self.results, names=self.names)
 
     def to_dict(self, **extra) -> dict:
@@ -231,7 +243,8 @@ class ValidationRun:
 
 
 def cmd_validate(args) -> int:
-    tol = dict(centre_px=args.tol_centre, radius_px=args.tol_radius, mean_signed_px=args.tol_mean)
+    tol = dict(centre_px=args.tol_centre, radius_px=args.tol_radius, mean_signed_px=args.tol_mean,
+               shape_px=args.tol_shape)
     run = validate_scene(args.scene, exr=args.exr, spp=args.spp, resolution=args.resolution,
                          variant=args.variant, params=_scene_params(args.params),
                          tolerances=tol, max_radius=args.max_radius, save=args.save,

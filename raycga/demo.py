@@ -13,7 +13,17 @@ Runs, at 1024 x 1024 on Dr.Jit's LLVM backend:
    bands stand on a noisy, sloping background and many arcs are short: the
    curve (mean signed distance) is judged on every line, centre and radius
    only where the circle fit determines them to a third of their tolerance
-   (``max_se_fraction``; the table prints the standard error ``se_c``).
+   (``max_se_fraction``; the table prints the standard error ``se_c``);
+4. ``hyper_lines_shape.xml`` (Mitsuba's ``perspective`` camera at the second
+   focus of a ``hyperboloid`` shape, scale 1) and ``hyper_lines_exact.xml``
+   (the ``catadioptric`` sensor's hyper-catadioptric rig at scales 0.01, 1,
+   100), the same lines: their images are conics, compared with the
+   analytic conics of the unified model (mean signed distance, and the conic
+   shape error ``shape`` against ``shape_px``), with the shape and exact
+   tolerances;
+5. ``ellipsoid_lines_exact.xml``: the ellipsoidal rig (exact path).
+
+Each run also writes ``<run>.omnidir.json``, the rig's unified camera model.
 
 Writes ``<out>/<run>.exr``, ``.png`` and ``.json`` per run and
 ``<out>/summary.json``; prints each table.  Exits 1 if any line fails.
@@ -24,8 +34,8 @@ import json
 import time
 from pathlib import Path
 
-SHAPE_TOL = dict(centre_px=0.05, radius_px=0.05, mean_signed_px=0.015)
-EXACT_TOL = dict(centre_px=0.02, radius_px=0.02, mean_signed_px=0.005)
+SHAPE_TOL = dict(centre_px=0.05, radius_px=0.05, mean_signed_px=0.015, shape_px=0.05)
+EXACT_TOL = dict(centre_px=0.02, radius_px=0.02, mean_signed_px=0.005, shape_px=0.02)
 
 RUNS = [
     # (run name, scene file, scene parameters, tolerances, validator options)
@@ -34,6 +44,11 @@ RUNS = [
     ("lines_exact_l1", "lines_exact.xml", {"scale": 1}, EXACT_TOL, {}),
     ("lines_exact_l100", "lines_exact.xml", {"scale": 100}, EXACT_TOL, {}),
     ("room_exact_l1", "room.xml", {"scale": 1}, SHAPE_TOL, {"max_se_fraction": 1.0 / 3.0}),
+    ("hyper_shape_l1", "hyper_lines_shape.xml", {"scale": 1}, SHAPE_TOL, {}),
+    ("hyper_exact_l0.01", "hyper_lines_exact.xml", {"scale": 0.01}, EXACT_TOL, {}),
+    ("hyper_exact_l1", "hyper_lines_exact.xml", {"scale": 1}, EXACT_TOL, {}),
+    ("hyper_exact_l100", "hyper_lines_exact.xml", {"scale": 100}, EXACT_TOL, {}),
+    ("ellipsoid_exact_l1", "ellipsoid_lines_exact.xml", {"scale": 1}, EXACT_TOL, {}),
 ]
 
 
@@ -49,6 +64,7 @@ def run_demo(out: Path, scenes=None, spp: int = 256, resolution=(1024, 1024),
              variant: str = "llvm_ad_rgb", runs=RUNS) -> int:
     from . import render as R
     from .cli import EXIT_FAILED, EXIT_OK, validate_scene
+    from .omnidir import write_render_sidecar
 
     scenes = Path(scenes) if scenes else default_scenes_dir()
     out = Path(out)
@@ -61,6 +77,7 @@ def run_demo(out: Path, scenes=None, spp: int = 256, resolution=(1024, 1024),
         run = validate_scene(scenes / fname, spp=spp, resolution=resolution, variant=variant,
                              params=params, tolerances=tol, save=exr, **opts)
         R.write_png(R.read_exr(exr), exr.with_suffix(".png"))
+        write_render_sidecar(R.load_scene(scenes / fname, resolution, **params), exr)
         print(run.table(title=name))
         ok &= run.passed
         d = run.to_dict(run=name, scene=str(scenes / fname), params=params, spp=spp,

@@ -84,6 +84,8 @@ def render(scene, spp: int | None = None, passes: int | None = None, seed: int =
     """
     import mitsuba as mi
 
+    if scene.integrator() is None:
+        raise RenderError("the scene has no integrator (add e.g. <integrator type=\"path\"/>)")
     sensor = scene.sensors()[0]
     total = int(spp) if spp is not None else int(sensor.sampler().sample_count())
     if total <= 0:
@@ -95,7 +97,10 @@ def render(scene, spp: int | None = None, passes: int | None = None, seed: int =
     acc = None
     t0 = time.time()
     for i, n in enumerate(counts):
-        img = np.array(mi.render(scene, spp=n, seed=seed * 65536 + i), dtype=np.float64)
+        try:
+            img = np.array(mi.render(scene, spp=n, seed=seed * 65536 + i), dtype=np.float64)
+        except Exception as e:      # Mitsuba reports render errors as plain exceptions
+            raise RenderError(f"rendering failed: {str(e).strip()}") from None
         acc = img * n if acc is None else acc + img * n
         if progress:
             done = sum(counts[: i + 1])

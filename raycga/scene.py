@@ -1,4 +1,4 @@
-"""Reading a para-catadioptric rig and its straight lines back from a Mitsuba scene.
+"""Reading a catadioptric rig and its straight lines back from a Mitsuba scene.
 
 The validator knows the scene's 3-D lines and camera from the loaded scene
 itself, not from a second copy kept by hand:
@@ -10,6 +10,12 @@ itself, not from a second copy kept by hand:
 - the rig is either a ``catadioptric`` sensor (camera and mirror in one) or an
   ``orthographic`` sensor looking along the axis of a ``paraboloid`` shape; the
   pixel map of the orthographic camera is read off the sensor's own rays.
+  A ``catadioptric`` sensor with the orthographic camera and a paraboloid gives
+  a :class:`~raycga.catadioptric.ParaCatadioptricCamera`; one with a
+  perspective camera at the second focus of an ellipsoid or hyperboloid gives
+  a :class:`~raycga.omnidir.UnifiedCamera` (see
+  :func:`raycga.omnidir.camera_from_sensor_params`); rigs without a single
+  viewpoint raise :class:`SceneError`.
 """
 from __future__ import annotations
 
@@ -56,22 +62,120 @@ def _param(params, key, default=None):
     return float(params[key]) if key in params.keys() else default
 
 
-def _find_mirror(scene):
+#: class names of raycga's conic mirror shapes and their plugin names
+_MIRRORS = {"Paraboloid": "paraboloid", "Hyperboloid": "hyperboloid", "Spheroid": "spheroid"}
+
+
+def _find_mirror(scene, kinds=("Paraboloid",)):
     import mitsuba as mi
 
-    mirrors = [s for s in scene.shapes() if s.class_name() == "Paraboloid"]
+    mirrors = [s for s in scene.shapes() if s.class_name() in kinds]
     if not mirrors:
         return None
     if len(mirrors) > 1:
-        raise SceneError("the scene has more than one paraboloid mirror; which one the camera "
+        names = " or ".join(f"'{_MIRRORS[k]}'" for k in kinds)
+        raise SceneError(f"the scene has more than one {names} mirror; which one the camera "
                          "looks at is ambiguous")
     return mirrors[0], mi.traverse(mirrors[0])
 
 
-def camera(scene, sensor_index: int = 0):
-    """The :class:`~raycga.catadioptric.ParaCatadioptricCamera` of a loaded scene.
+def _pinhole(sensor, to_local, W, H, n=5):
+    """The pinhole of a perspective sensor, read off its own rays, in the mirror frame.
 
-    Raises :class:`SceneError` when the scene is not a para-catadioptric rig.
+    Returns ``(K, R, c)``: intrinsics (continuous pixels), rotation local ->
+    camera (rows: camera axes, optical axis ``R[2]``) and the centre (local).
+    The centre is the point nearest to all rays; ``R^T K^-1`` is the direct
+    linear transform of pixels ``(u, v, 1)`` to the rays' directions, split
+    by an RQ decomposition with ``K[2, 2] = 1``, ``fx > 0`` and ``R`` proper.
+    """
+    import mitsuba as mi
+    from scipy.linalg import rq
+
+    g = (np.arange(n) + 0.5) / n
+    pos = np.array([(x, y) for y in g for x in g])
+    O, D = [], []
+    for c in pos:
+        ray, _ = sensor.sample_ray(0.0, 0.5, mi.ScalarPoint2f(c), mi.ScalarPoint2f(0.5, 0.5))
+        O.append((to_local @ np.append(np.array(ray.o, dtype=np.float64).ravel(), 1.0))[:3])
+        d = to_local[:3, :3] @ np.array(ray.d, dtype=np.float64).ravel()
+        D.append(d / np.linalg.norm(d))
+    O, D = np.array(O), np.array(D)
+    # centre: least-squares point of the ray lines
+    P = np.eye(3)[None] - D[:, :, None] * D[:, None, :]
+    c = np.linalg.solve(P.sum(axis=0), np.einsum("nij,nj->i", P, O))
+    # DLT: d x (M h) = 0
+    h = np.c_[pos * [W, H], np.ones(len(pos))]
+    rows = []
+    for d, hh in zip(D, h):
+        sk = np.array([[0, -d[2], d[1]], [d[2], 0, -d[0]], [-d[1], d[0], 0]])
+        rows.append(np.einsum("rj,k->rjk", sk, hh).reshape(3, 9))
+    M = np.linalg.svd(np.concatenate(rows))[2][-1].reshape(3, 3)
+    if np.mean(np.einsum("ij,nj,ni->n", M, h, D)) < 0:
+        M = -M
+    Kp, Rp = rq(np.linalg.inv(M))
+    Dg = np.diag(np.where(np.diag(Kp) < 0, -1.0, 1.0))
+    Dg[0, 0] = Dg[1, 1] = 1.0
+    Dg[2, 2] = np.sign(Kp[2, 2])
+    Kp, Rp = Kp @ Dg, Dg @ Rp
+    if np.linalg.det(Rp) < 0:
+        F = np.diag([-1.0, 1.0, 1.0])
+        Kp, Rp = Kp @ F, F @ Rp
+    if Kp[0, 0] < 0:
+        F = np.diag([-1.0, -1.0, 1.0])
+        Kp, Rp = Kp @ F, F @ Rp
+    Kp = Kp / Kp[2, 2]
+    Kp[1, 0] = Kp[2, 0] = Kp[2, 1] = 0.0
+    return Kp, Rp, c
+
+
+def _f32_decimal(x: float) -> float:
+    """A float32 parameter as the shortest decimal that rounds to it (``1.7``
+    for float32(1.7)): ``mi.traverse`` exposes float32 copies of the double
+    properties the plugin computes with, and scene files give short decimals."""
+    x = float(x)
+    f = np.float32(x)
+    if not np.isfinite(f) or float(f) != x:
+        return x
+    return float(np.format_float_positional(f, unique=True, trim="-"))
+
+
+def _clean_similarity(M: np.ndarray, rtol: float = 1e-5) -> np.ndarray:
+    """Snap a float32-rounded rigid-motion-plus-uniform-scale matrix to the
+    nearest exact one (polar decomposition), if it is one within ``rtol``."""
+    M = np.array([[_f32_decimal(v) for v in row] for row in np.asarray(M, dtype=np.float64)])
+    U, sv, Vt = np.linalg.svd(M[:3, :3])
+    s = float(sv.mean())
+    if np.linalg.det(U @ Vt) > 0 and np.all(np.abs(sv / s - 1.0) < rtol):
+        M[:3, :3] = s * (U @ Vt)
+    return M
+
+
+def _sensor_params(params) -> dict:
+    """The ``catadioptric`` sensor's parameters (``mi.traverse``) as plain values."""
+    out = {}
+    keys = set(params.keys())
+    for k in ("eccentricity", "semi_latus_rectum", "theta_min", "theta_max", "width", "fov"):
+        if k in keys:
+            out[k] = _f32_decimal(params[k])
+    if "perspective" in keys:
+        out["perspective"] = bool(params["perspective"])
+    if "camera_position" in keys:
+        out["camera_position"] = np.array([_f32_decimal(v) for v in
+                                           np.array(params["camera_position"], dtype=np.float64).ravel()])
+    out["to_world"] = _clean_similarity(_matrix(params["to_world"]))
+    return out
+
+
+def camera(scene, sensor_index: int = 0):
+    """The camera model of a loaded scene, for the line-image validator.
+
+    A :class:`~raycga.catadioptric.ParaCatadioptricCamera` for the
+    para-catadioptric rigs (``catadioptric`` sensor with eccentricity 1 and
+    its orthographic camera, or an ``orthographic`` sensor and a
+    ``paraboloid``), a :class:`~raycga.omnidir.UnifiedCamera` for a
+    ``catadioptric`` sensor with a perspective camera at the second focus of an
+    ellipsoid or hyperboloid.  Raises :class:`SceneError` when the scene is not
+    a central catadioptric rig (no single viewpoint: no unified model).
     """
     import mitsuba as mi
 
@@ -89,11 +193,13 @@ def camera(scene, sensor_index: int = 0):
     kind = sensor.class_name()
 
     if kind == "CatadioptricCamera":
-        alpha = _param(params, "eccentricity")
-        if abs(alpha - 1.0) > 1e-7:
-            raise SceneError(f"the catadioptric sensor's mirror has eccentricity {alpha:g}; "
-                             "the line-image validator handles the paraboloid (1) only")
-        to_world = _matrix(params["to_world"])
+        from .omnidir import camera_from_sensor_params
+
+        sp = _sensor_params(params)
+        alpha = sp.get("eccentricity", 1.0)
+        if sp.get("perspective", False) or abs(alpha - 1.0) > 1e-7:
+            return camera_from_sensor_params(sp, (W, H))
+        to_world = sp["to_world"]
         ell = _param(params, "semi_latus_rectum")
         width = _param(params, "width")
         s = W / width
@@ -102,11 +208,34 @@ def camera(scene, sensor_index: int = 0):
                                       theta_max=_param(params, "theta_max"),
                                       to_local=np.linalg.inv(to_world), A=A, resolution=(W, H))
 
+    if kind == "PerspectiveCamera":
+        from .omnidir import camera_from_pinhole
+
+        found = _find_mirror(scene, tuple(_MIRRORS))
+        if found is None:
+            raise SceneError("sensor 'PerspectiveCamera' is not a para-catadioptric camera, and "
+                             "there is no 'hyperboloid' or 'spheroid' mirror in the scene for it to "
+                             "look at from its second focus")
+        mirror, mparams = found
+        to_world = _clean_similarity(_matrix(mparams["to_world"]))
+        K_pin, R_pin, c = _pinhole(sensor, np.linalg.inv(to_world), W, H)
+        return camera_from_pinhole(_f32_decimal(mparams["eccentricity"]),
+                                   _f32_decimal(mparams["semi_latus_rectum"]), K_pin, R_pin, c,
+                                   (W, H), _f32_decimal(mparams["theta_min"]),
+                                   _f32_decimal(mparams["theta_max"]), to_world,
+                                   rtol=1e-5, atol=1e-5)
+
     if kind != "OrthographicCamera":
-        raise SceneError(f"sensor '{kind}' is not a para-catadioptric camera: use a "
-                         "'catadioptric' sensor or an 'orthographic' one with a 'paraboloid' mirror")
+        raise SceneError(f"sensor '{kind}' is not a catadioptric camera: use a 'catadioptric' "
+                         "sensor, an 'orthographic' one with a 'paraboloid' mirror or a "
+                         "'perspective' one at the second focus of a 'hyperboloid' or 'spheroid'")
     found = _find_mirror(scene)
     if found is None:
+        other = _find_mirror(scene, ("Hyperboloid", "Spheroid"))
+        if other is not None:
+            raise SceneError(f"an orthographic camera with a '{_MIRRORS[other[0].class_name()]}' "
+                             "mirror has no single viewpoint (only the paraboloid focuses parallel "
+                             "rays): non-central, no unified camera model")
         raise SceneError("an orthographic sensor but no 'paraboloid' mirror in the scene")
     mirror, mparams = found
     to_local = np.linalg.inv(_matrix(mparams["to_world"]))

@@ -30,7 +30,7 @@ def test_render_writes_exr_and_png(tmp_path):
     out = tmp_path / "img.exr"
     r = run("render", SCENES / "lines_exact.xml", "-o", out, "--spp", 4, "--resolution", "96x64")
     assert r.returncode == 0, r.stderr
-    assert files_in(tmp_path) == ["img.exr", "img.png"]
+    assert files_in(tmp_path) == ["img.exr", "img.omnidir.json", "img.png"]
     from raycga.render import read_exr
 
     img = read_exr(out)
@@ -196,3 +196,28 @@ def test_groundtruth_command(tmp_path):
     bad = tmp_path / "bad.exr"
     r = run("groundtruth", SCENES / "lines_shape.xml", "-o", bad, "--resolution", "32x32")
     assert r.returncode == 2 and "catadioptric" in r.stderr and not bad.exists()
+
+
+def test_render_writes_the_unified_camera_sidecar(tmp_path):
+    """Every render of a central rig gets its cv2.omnidir model beside it; a
+    render of a plain camera gets none."""
+    out = tmp_path / "hyper.exr"
+    r = run("render", SCENES / "hyper_lines_exact.xml", "-o", out, "--spp", 1,
+            "--resolution", "64x48", "--variant", "scalar_rgb", "--quiet")
+    assert r.returncode == 0, r.stderr
+    side = json.loads((tmp_path / "hyper.omnidir.json").read_text())
+    assert side["image_size"] == [64, 48]
+    assert abs(side["xi"] - 2 * 1.5 / (1 + 1.5 ** 2)) < 1e-6    # xi = 2 alpha / (1 + alpha^2)
+    plain = tmp_path / "plain.xml"
+    plain.write_text('<scene version="3.0.0"><integrator type="path"/>'
+                     '<sensor type="perspective"><film type="hdrfilm">'
+                     '<integer name="width" value="8"/><integer name="height" value="8"/></film>'
+                     '</sensor><emitter type="constant"/></scene>')
+    r = run("render", plain, "-o", tmp_path / "p.exr", "--spp", 1, "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert not (tmp_path / "p.omnidir.json").exists()
+    # a scene without an integrator: a clear error, nothing written
+    plain.write_text(plain.read_text().replace('<integrator type="path"/>', ""))
+    r = run("render", plain, "-o", tmp_path / "q.exr", "--spp", 1, "--quiet")
+    assert r.returncode == 2 and "no integrator" in r.stderr
+    assert not list(tmp_path.glob("q.*"))

@@ -209,3 +209,160 @@ def test_max_se_fraction_leaves_noise_unjudged_but_judges_systematic_errors(scen
     res = validate_line_images(img_s, nominal, _lines(nominal), max_se_fraction=1 / 3)
     judged = _judged(res)
     assert judged and all(r.status == "fail" for r in judged), format_table(res)
+
+
+# ----------------------------------------------------------------------------
+# conics: the unified camera of the hyperbolic and ellipsoidal rigs
+# ----------------------------------------------------------------------------
+
+from raycga.omnidir import UnifiedCamera  # noqa: E402
+from raycga.reference import TracedRig  # noqa: E402
+
+SEG_HYPER = [([-4.0, 1.0, -0.3], [4.0, 1.0, -0.3]), ([-1.6, -4.0, 0.5], [-1.6, 4.0, 0.5]),
+             ([0.6, -3.0, -1.5], [2.4, 3.0, 1.5]), ([-2.5, -3.8, -0.9], [3.5, 2.2, 0.3])]
+SEG_ELL = [([-4.0, 1.0, 0.5], [4.0, 1.0, 0.5]), ([-1.6, -4.0, 0.9], [-1.6, 4.0, 0.6]),
+           ([0.6, -3.0, 1.5], [2.4, 3.0, 0.4]), ([-2.5, -3.8, 0.9], [3.5, 2.2, 0.7])]
+
+
+def _unified_lines(cam, segments, hw=HALF_WIDTH_PX):
+    """Radii giving a band of about ``hw`` px at each segment's closest point."""
+    out = []
+    for p0, p1 in segments:
+        p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+        t = np.clip(-(p0 @ (p1 - p0)) / ((p1 - p0) @ (p1 - p0)), 0, 1)
+        c = p0 + t * (p1 - p0)
+        D = np.linalg.norm(c)
+        lam = float(cam.scale_at_pixel(cam.direction_to_pixel(c / D)))
+        out.append((p0, p1, float(hw * D / lam)))
+    return out
+
+
+def _conic_rig(kind):
+    if kind == "hyper":
+        args = (1.6, 0.8, (N, N))
+        kw = dict(fov=70.0, theta_min=60.0)
+        return UnifiedCamera.hyperbolic(*args, **kw), TracedRig(*args, **kw), SEG_HYPER
+    args = (0.6, 0.8, (N, N))
+    kw = dict(f=331.2, theta_min=90.0)
+    return UnifiedCamera.ellipsoidal(*args, **kw), TracedRig(*args, **kw), SEG_ELL
+
+
+@pytest.fixture(scope="module", params=["hyper", "ellipsoidal"])
+def conic_scene(request):
+    """Renders ray traced through the mirror in numpy (TracedRig): independent
+    of the unified model the validator is given."""
+    cam, rig, segs = _conic_rig(request.param)
+    lines = _unified_lines(cam, segs)
+    img = render_reference(rig, [l + (1.0,) for l in lines], spp=6)
+    return cam, lines, img
+
+
+def test_conic_exact_image_passes(conic_scene):
+    cam, lines, img = conic_scene
+    res = validate_line_images(img, cam, lines)
+    assert all(r.status == "pass" for r in res), format_table(res)
+    assert all(r.model == "unified" and r.conic_kind == "ellipse" for r in res)
+    judged = [r for r in res if r.shape_judged]
+    assert len(judged) >= 3
+    for r in res:
+        assert abs(r.mean_signed_distance) < 0.005
+        assert r.rms < 0.03 and r.coverage > 0.95 and r.n_points >= 40
+    for r in judged:
+        assert r.shape_error < 0.02 and r.arc_deg >= 45
+
+
+def test_conic_fails_when_xi_perturbed(conic_scene):
+    cam, lines, img = conic_scene
+    wrong = dataclasses.replace(cam, xi=cam.xi * 1.002)
+    res = validate_line_images(img, wrong, lines)
+    assert all(r.status == "fail" for r in res), format_table(res)
+    assert all("mean signed" in r.reason for r in res)
+
+
+def test_conic_fails_when_principal_point_shifted(conic_scene):
+    cam, lines, img = conic_scene
+    K = cam.K.copy()
+    K[0, 2] += 0.2
+    res = validate_line_images(img, dataclasses.replace(cam, K=K), lines)
+    judged = [r for r in res if r.shape_judged]
+    assert judged and all(r.status == "fail" and "conic shape" in r.reason for r in judged), \
+        format_table(res)
+
+
+def test_conic_noisy_image_passes(conic_scene):
+    cam, lines, img = conic_scene
+    noisy = img + np.random.default_rng(321).normal(0.0, 0.03, img.shape)
+    res = validate_line_images(noisy, cam, lines)
+    assert all(r.status == "pass" for r in res), format_table(res)
+    for r in res:
+        assert abs(r.mean_signed_distance) < 0.015
+
+
+def test_conic_degenerate_lines_skipped(conic_scene):
+    cam, lines, img = conic_scene
+    extra = [([1.0, 2.0, -1.0], [1.0, 2.0, 1.0], 0.01),          # plane contains the axis
+             ([0.3, 0.3, 0.3], [0.6, 0.6, 0.6], 0.01)]           # through the focus
+    res = validate_line_images(img, cam, list(lines) + extra)
+    assert res[-2].status == "skipped" and "axis" in res[-2].reason
+    assert res[-1].status == "skipped" and "focus" in res[-1].reason
+    assert all(r.status == "pass" for r in res[:-2])
+    res = validate_line_images(img, cam, lines, max_radius_px=100.0)
+    assert all(r.status == "skipped" and "radius of curvature" in r.reason for r in res)
+
+
+def test_conic_report_formats(conic_scene):
+    cam, lines, img = conic_scene
+    res = validate_line_images(img, cam, lines, keep_points=True)
+    table = format_table(res)
+    head = table.splitlines()[0].split()
+    assert head[:3] == ["line", "status", "conic"] and "shape" in head and "mean_sd" in head
+    d = json.loads(results_to_json(res))
+    assert d["all_passed"] and d["tolerances"]["shape_px"] == 0.05
+    line = d["lines"][0]
+    assert line["model"] == "unified" and len(line["analytic_conic"]) == 6
+    assert len(line["fit_conic"]) == 6 and line["points"]
+    assert line["centre_error"] is None
+
+
+def test_unified_xi_one_agrees_with_the_circle_validator(scene):
+    """The conic path on the para-catadioptric image (UnifiedCamera.from_para):
+    circles, the same mean signed distances and centre/radius as the circle path."""
+    cam, lines, img = scene
+    a = validate_line_images(img, cam, lines)
+    b = validate_line_images(img, UnifiedCamera.from_para(cam), lines)
+    for ra, rb in zip(a, b):
+        assert rb.status == ra.status == "pass" and rb.conic_kind == "circle"
+        assert rb.mean_signed_distance == pytest.approx(ra.mean_signed_distance, abs=1e-4)
+        assert rb.centre_error == pytest.approx(ra.centre_error, abs=1e-3)
+        assert rb.radius_error == pytest.approx(ra.radius_error, abs=1e-3)
+        assert rb.n_points == ra.n_points and rb.centre_radius_judged == ra.centre_radius_judged
+        assert rb.shape_error < 0.02
+
+
+def test_non_central_camera_rejected(scene):
+    _, lines, img = scene
+    rig = TracedRig(0.0, 1.0, (N, N), f=300.0, camera_position=[0, 0, -3.0], look=1)
+    with pytest.raises(ValueError, match="non-central"):
+        validate_line_images(img, rig, lines)
+
+
+def test_conic_shape_standard_error_is_calibrated():
+    """shape_se (largest standard error of the fitted conic over the arc)
+    describes the scatter of the fitted curve over noise draws (within 2x), and
+    max_se_fraction leaves a noise-dominated shape unjudged."""
+    cam, rig, segs = _conic_rig("hyper")
+    lines = _unified_lines(cam, segs)[:2]
+    img = render_reference(rig, [l + (1.0,) for l in lines], spp=4)
+    rng = np.random.default_rng(99)
+    runs = [validate_line_images(img + rng.normal(0.0, 0.15, img.shape), cam, lines)
+            for _ in range(10)]
+    for k in range(len(lines)):
+        rs = [run[k] for run in runs if np.isfinite(run[k].shape_error)]
+        assert len(rs) >= 8
+        se = np.sqrt(np.mean([r.shape_se ** 2 for r in rs]))
+        # the shape error is the largest |deviation| over the arc: about 1-3 standard errors
+        rms_shape = np.sqrt(np.mean([r.shape_error ** 2 for r in rs]))
+        assert 0.5 < rms_shape / se < 4.0, (k, rms_shape, se)
+    res = validate_line_images(img + rng.normal(0.0, 0.15, img.shape), cam, lines,
+                               max_se_fraction=0.05)
+    assert all(not r.shape_judged and "standard error" in r.reason for r in res)

@@ -1,0 +1,1370 @@
+"""The unified (sphere) camera model of every central catadioptric rig, in the
+convention of OpenCV's ``cv2.omnidir`` (Geyer & Daniilidis; Mei & Rives).
+
+The model
+---------
+A point ``X`` in the *omnidir camera frame* is projected as::
+
+    (xs, ys, zs) = X / |X|                              (onto the unit sphere)
+    m            = (xs / (zs + xi), ys / (zs + xi))     (from (0, 0, -xi))
+    (u, v, 1)    = K (m, 1),  K = [[fx, s, cx], [0, fy, cy], [0, 0, 1]]
+
+with no distortion (``D = 0``).  Only the points with ``zs + xi > 0`` are
+in the model's domain.  :class:`UnifiedCamera` holds ``K``, ``xi``, the rotation
+``R_cam_from_local`` from the mirror-local frame to the omnidir camera frame,
+``to_local`` (world -> mirror-local, rigid + uniform scale, the inverse of the
+mirror's ``to_world``), the resolution and the visible range of viewing
+directions ``theta in [theta_min, theta_max]`` (degrees from local ``+z``).
+
+Pixels are continuous coordinates as everywhere in raycga: ``(0, 0)`` is the
+top-left corner of the top-left pixel, pixel centres are at ``i + 0.5``; ``u``
+is the column, ``v`` the row.  OpenCV puts pixel centres at integers, so
+:meth:`UnifiedCamera.to_opencv` writes ``K`` with ``cx - 0.5`` and ``cy - 0.5``.
+
+Mirror-local frame
+------------------
+As for the ``paraboloid`` shape (see :mod:`raycga.catadioptric`): the mirror's
+focus ``F1`` is the origin (the single viewpoint), its axis is ``+z`` and the
+mirror is the conic of §4 of the paper, ``r(theta) = ell / (1 - alpha cos
+theta)`` about ``F1`` (``alpha`` the eccentricity, ``ell`` the semi-latus
+rectum), i.e. the quadric ``|p| = ell + alpha p_z``.  The second focus is
+``F2 = (0, 0, 2 alpha ell / (1 - alpha**2))``: on the ``+z`` side for the
+ellipsoid (``alpha < 1``), on the ``-z`` side for the hyperboloid (``alpha > 1``,
+beyond the vertex ``z = -ell / (1 + alpha)`` of the sheet ``1 - alpha cos theta
+> 0`` around ``F1``), at infinity for the paraboloid.  The *viewing direction*
+``d`` of a pixel is the direction from ``F1`` towards the scene points it sees.
+
+Closed forms of the three central rigs
+--------------------------------------
+Write ``d`` for a unit viewing direction (local) and ``kappa = |alpha**2 - 1| /
+(alpha**2 + 1)``.
+
+*Para-catadioptric* (``alpha = 1``, orthographic camera looking along ``+z``
+at the convex side, ``width`` local units across ``W`` pixels, image centre on
+the axis): the pixel is ``s ell (d_x, d_y) / (1 - d_z) + c`` with ``s = W /
+width`` (the stereographic map of :mod:`raycga.catadioptric`).  With ``v =
+R_x(pi) d = (d_x, -d_y, -d_z)`` this is ``(gamma v_x / (v_z + 1), -gamma v_y /
+(v_z + 1)) + c``: ``xi = 1``, ``gamma = s ell`` and ``K = [[gamma, 0, cx], [0,
+-gamma, cy], [0, 0, 1]]``.
+
+*Hyper-catadioptric* (``alpha > 1``, pinhole of focal length ``f`` pixels at
+``F2 = (0, 0, -2 alpha ell / (alpha**2 - 1))`` looking along ``+z``, column
+``u`` along ``+x``, row ``v`` along ``+y``): the scene direction ``d`` meets the
+mirror at ``p = ell d / (1 - alpha d_z)`` (the light travelling to ``F1`` is
+reflected towards ``F2``), and the pinhole sees it at ``f (p - F2)_xy / (p -
+F2)_z + c``.  With ``c2 = 2 alpha ell / (alpha**2 - 1)``::
+
+    (p - F2)_xy / (p - F2)_z = d_xy / (d_z + c2 (1 - alpha d_z) / ell)
+                             = (alpha**2 - 1) d_xy / (2 alpha - (1 + alpha**2) d_z)
+                             = kappa d_xy / (xi - d_z),   xi = 2 alpha / (1 + alpha**2).
+
+So ``v = R_x(pi) d`` again, ``xi = 2 alpha / (1 + alpha**2)`` (the standard
+``d / sqrt(d**2 + 4 p**2)`` of Geyer & Daniilidis with ``d = c2`` the
+distance between the foci and ``4 p = 2 ell`` the latus rectum) and ``gamma = f
+kappa = f (alpha**2 - 1) / (alpha**2 + 1)``.  The mirror's directions ``d_z <
+1 / alpha`` all lie in the model's domain (``1 / alpha < xi`` for ``alpha > 1``).
+
+*Ellipsoidal* (``0 < alpha < 1``, pinhole at ``F2 = (0, 0, 2 alpha ell / (1 -
+alpha**2))`` looking along ``-z`` at the concave inside; camera frame ``x_cam =
++x``, ``y_cam = -y``, ``z_cam = -z``, so ``u`` grows along ``+x`` and ``v`` along
+``-y``): light from the scene passes through ``F1`` and meets the mirror on the
+far side, at ``p = -ell d / (1 + alpha d_z)`` (the mirror direction is ``-d``),
+and is reflected to ``F2``.  In the pinhole's frame ``p - F2 = (-r d_x, r d_y,
+r d_z + c2)`` with ``r = ell / (1 + alpha d_z)`` and ``c2 = 2 alpha ell / (1 -
+alpha**2)``, so the normalised image point is ``kappa (-d_x, d_y) / (d_z +
+xi)`` with the same ``xi``: ``v = R_z(pi) d = (-d_x, -d_y, d_z)``, ``gamma = f
+(1 - alpha**2) / (1 + alpha**2)`` and the same ``K``.  The visible viewing
+directions are those opposite the mirror patch, ``theta_view = 180 deg -
+theta_mirror``, less those whose ray would meet the patch again after passing
+``F1`` (the ``catadioptric`` sensor gives them zero weight; none for
+``theta_min >= 90``).  (Points inside the ellipsoid between ``F1`` and the
+mirror are imaged too, along the same rays, but not by this model.)
+
+:meth:`UnifiedCamera.from_pinhole` does the same for any pinhole intrinsics and
+any rotation about the axis (its notes give the general ``R`` and ``K``);
+:func:`camera_from_pinhole` adds the central-rig checks, and
+:func:`raycga.scene.camera` reads the pinhole of a Mitsuba ``perspective``
+sensor off its rays for the shape path (a ``hyperboloid`` or ``spheroid``
+shape with the sensor at its second focus).  Every closed form here is tested
+against an independent numpy ray trace (:class:`raycga.reference.TracedRig`)
+to 1e-9 px, and against the rays of the ``catadioptric`` sensor and of the
+shape path in Mitsuba (float32 accuracy).
+
+Handedness
+----------
+A one-mirror image is a mirror image: ``pixel = s ell (d_x, d_y) / (1 - d_z) +
+c`` has the orientation of ``diag(1, 1, -1)`` and no proper rotation ``R``
+with ``fx, fy > 0`` reproduces it.  ``R_cam_from_local`` is therefore a proper
+rotation and ``fy = -gamma`` is negative.  ``cv2.omnidir.projectPoints`` takes
+``K`` as given, so the negative ``fy`` reproduces the render exactly (a
+calibration routine that forces ``fy > 0`` would instead return the camera of the
+horizontally flipped image).
+
+Rigs without a single viewpoint (a camera displaced from the focus, a spherical
+mirror, a perspective camera with a paraboloid, an orthographic camera with an
+ellipsoid or hyperboloid) have no unified model: :func:`camera_from_sensor_params`
+raises :class:`raycga.scene.SceneError` for them.
+
+Line images (§5)
+----------------
+The points of a 3-D line are seen along the great circle ``d . n = 0`` of the
+plane through the viewpoint and the line (its normal ``n`` is taken from the CGA
+plane ``F(0) ^ F(p0) ^ F(p1) ^ n``, :mod:`raycga.cga`).  With ``n`` rotated to
+the camera frame and ``L = nx x + ny y + nz`` the points ``m = (x, y)`` of the
+normalised plane on its image satisfy (substitute ``v = lam (x, y, 1) - xi e_z``
+with ``lam**2 (x**2 + y**2 + 1) - 2 lam xi + xi**2 - 1 = 0`` into ``v . n = 0``,
+``lam = xi nz / L``)::
+
+    nz**2 xi**2 (x**2 + y**2 + 1) - 2 nz xi**2 L + (xi**2 - 1) L**2 = 0,
+
+the conic ``Omega = xi**2 nz**2 I - xi**2 nz (e3 n^T + n e3^T) + (xi**2 - 1) n
+n^T`` of ``(x, y, 1)``, and in pixels ``C = K^-T Omega K^-1``.  For ``xi = 1``
+it is (``nz`` times) the circle of centre ``(nx, ny) / nz`` and radius ``1 /
+|nz|``, eq. (16).  For ``nz = 0`` (the plane contains the mirror axis) the image
+is a straight line through the principal point: degenerate.
+
+Examples
+--------
+>>> cam = UnifiedCamera.hyperbolic(alpha=1.5, ell=1.0, resolution=(640, 480), f=800.0,
+...                                theta_min=60.0)
+>>> round(cam.xi, 12), round(cam.gamma, 6)
+(0.923076923077, 307.692308)
+>>> px, vis = cam.project([[2.0, 0.0, -1.0]])
+>>> bool(vis[0]), bool(np.allclose(cam.pixel_to_direction(px), [2, 0, -1] / np.sqrt(5)))
+(True, True)
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "UnifiedCamera",
+    "ConicLineImage",
+    "camera_from_sensor_params",
+    "camera_from_pinhole",
+    "sidecar_path",
+    "write_render_sidecar",
+    "second_focus",
+    "semi_latus_rectum_from_foci",
+    "opencv_project",
+    "conic_type",
+]
+
+#: R_x(pi): v = (d_x, -d_y, -d_z), the camera frame of the convex rigs.
+_RX_PI = np.diag([1.0, -1.0, -1.0])
+#: R_z(pi): v = (-d_x, -d_y, d_z), the camera frame of the ellipsoidal rig.
+_RZ_PI = np.diag([-1.0, -1.0, 1.0])
+
+_CONVENTIONS = (
+    "cv2.omnidir (Mei unified model): X_cam = R X_world + t; Xs = X_cam/|X_cam|; "
+    "m = (Xs_x, Xs_y)/(Xs_z + xi); (u, v, 1) = K (m, 1); D = 0 (no distortion). "
+    "K follows OpenCV's pixel convention (pixel centres at integer coordinates, "
+    "(0, 0) = centre of the top-left pixel, u = column, v = row); raycga's "
+    "continuous coordinates are u + 0.5, v + 0.5. rvec/tvec (Rodrigues vector and "
+    "translation) map world points to the omnidir camera frame, whose origin is "
+    "the mirror focus (the single viewpoint); t is in world units. fy < 0 because "
+    "a one-mirror image is mirrored (it has the orientation of a reflection): "
+    "cv2.omnidir.projectPoints uses K as given and reproduces the render. Points "
+    "are imaged only if their direction is inside the mirror's visible range "
+    "(theta_view_deg, polar angle from the mirror axis in the mirror frame "
+    "'to_local') and beyond the mirror.")
+
+
+# ----------------------------------------------------------------------------
+# small helpers
+# ----------------------------------------------------------------------------
+
+def second_focus(alpha, ell):
+    """Local ``z`` of the second focus ``F2 = 2 alpha ell / (1 - alpha**2)``.
+
+    ``+z`` side for an ellipsoid, ``-z`` side for a hyperboloid, ``inf`` for
+    the paraboloid, ``0`` (the centre) for a sphere.
+
+    Examples
+    --------
+    >>> second_focus(0.5, 1.5), second_focus(2.0, 1.5), second_focus(1.0, 1.0)
+    (2.0, -2.0, inf)
+    """
+    alpha, ell = float(alpha), float(ell)
+    if alpha == 1.0:
+        return math.inf
+    return 2.0 * alpha * ell / (1.0 - alpha * alpha)
+
+
+def semi_latus_rectum_from_foci(alpha, focal_distance):
+    """``ell`` of the conic with eccentricity ``alpha`` whose foci are
+    ``focal_distance`` apart: ``ell = |1 - alpha**2| d / (2 alpha)``.
+
+    Examples
+    --------
+    >>> ell = semi_latus_rectum_from_foci(2.0, 4.0)
+    >>> ell, abs(second_focus(2.0, ell))
+    (3.0, 4.0)
+    """
+    alpha, d = float(alpha), float(focal_distance)
+    if not (alpha > 0 and alpha != 1.0 and d > 0):
+        raise ValueError("need alpha > 0, alpha != 1 and a positive focal distance")
+    return abs(1.0 - alpha * alpha) * d / (2.0 * alpha)
+
+
+def conic_type(C, rtol=1e-9):
+    """Kind of the (non-degenerate) pixel conic ``C``: ``'circle'``,
+    ``'ellipse'``, ``'parabola'`` or ``'hyperbola'`` (from the quadratic part).
+
+    Examples
+    --------
+    >>> conic_type(np.diag([1.0, 1.0, -4.0])), conic_type(np.diag([1.0, -2.0, 1.0]))
+    ('circle', 'hyperbola')
+    """
+    C = np.asarray(C, dtype=np.float64)
+    a, b, c = C[0, 0], C[0, 1], C[1, 1]
+    s = max(abs(a), abs(c), abs(b), 1e-300)
+    if abs(b) <= rtol * s and abs(a - c) <= rtol * s:
+        return "circle"
+    det = (a * c - b * b) / (s * s)
+    if abs(det) <= rtol:
+        return "parabola"
+    return "ellipse" if det > 0 else "hyperbola"
+
+
+def _check_similarity(T, what):
+    T = np.asarray(T, dtype=np.float64)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise ValueError(f"{what} must be a finite 4x4 matrix")
+    M = T[:3, :3]
+    det = np.linalg.det(M)
+    if not det > 0:
+        raise ValueError(f"{what} must be a rigid motion with a positive uniform scale "
+                         f"(det = {det:g})")
+    s2 = det ** (2.0 / 3.0)
+    if not np.allclose(M.T @ M, s2 * np.eye(3), rtol=1e-7, atol=1e-9 * s2):
+        raise ValueError(f"{what} must be a rigid motion with a uniform scale")
+    if not np.allclose(T[3], [0, 0, 0, 1]):
+        raise ValueError(f"{what} must be affine (last row 0 0 0 1)")
+    return T
+
+
+def opencv_project(points, params):
+    """Reimplementation of ``cv2.omnidir.projectPoints`` (``D = 0``) on a sidecar.
+
+    Parameters
+    ----------
+    points : array_like, shape (N, 3)
+        World points.
+    params : dict
+        :meth:`UnifiedCamera.to_opencv` output (``K``, ``xi``, ``rvec``, ``tvec``).
+
+    Returns
+    -------
+    ndarray, shape (N, 2)
+        Pixels in OpenCV's convention (pixel centres at integers).
+
+    Examples
+    --------
+    >>> cam = UnifiedCamera.para(ell=1.0, width=4.0, resolution=(100, 100))
+    >>> opencv_project([[0.0, 0.0, -5.0]], cam.to_opencv())   # the vertex: image centre
+    array([[49.5, 49.5]])
+    """
+    from scipy.spatial.transform import Rotation
+
+    P = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    R = Rotation.from_rotvec(np.asarray(params["rvec"], dtype=np.float64).ravel()).as_matrix()
+    t = np.asarray(params["tvec"], dtype=np.float64).ravel()
+    K = np.asarray(params["K"], dtype=np.float64)
+    xi = float(params["xi"])
+    Xc = P @ R.T + t
+    Xs = Xc / np.linalg.norm(Xc, axis=-1, keepdims=True)
+    x = Xs[:, 0] / (Xs[:, 2] + xi)
+    y = Xs[:, 1] / (Xs[:, 2] + xi)
+    return np.stack([K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2]], axis=-1)
+
+
+# ----------------------------------------------------------------------------
+# line image
+# ----------------------------------------------------------------------------
+
+@dataclass
+class ConicLineImage:
+    """Analytic image of a 3-D segment in a :class:`UnifiedCamera`: a conic.
+
+    The segment's points are seen along the arc ``g(psi) = cos(psi) e_a +
+    sin(psi) e_b`` (``psi in [0, psi_end]``) of the great circle ``u . n = 0``
+    (local frame), as for :class:`raycga.catadioptric.LineImage`.
+
+    Attributes
+    ----------
+    conic : ndarray, shape (3, 3)
+        Symmetric pixel conic ``[u, v, 1] C [u, v, 1]^T = 0`` (Frobenius norm
+        1, ``nan`` if degenerate); it also contains the image of the
+        great circle's part outside the model's domain (``v_z < -xi``).
+    kind : str
+        ``'circle'``, ``'ellipse'``, ``'parabola'``, ``'hyperbola'`` or
+        ``'degenerate'``.
+    cx, cy, r : float
+        Centre and radius (pixels) when ``kind == 'circle'``, else ``nan``.
+    degenerate, reason
+        As for the circle: the plane contains the mirror axis (the image is a
+        straight line through the principal point) or the line passes through
+        the viewpoint.
+    n, e_a, e_b, psi_end, p0_local, p1_local, visible, polyline
+        As for :class:`raycga.catadioptric.LineImage`.
+    """
+
+    conic: np.ndarray
+    kind: str
+    cx: float
+    cy: float
+    r: float
+    degenerate: bool
+    reason: str
+    n: np.ndarray
+    e_a: np.ndarray
+    e_b: np.ndarray
+    psi_end: float
+    p0_local: np.ndarray
+    p1_local: np.ndarray
+    visible: list = field(default_factory=list)
+    polyline: list = field(default_factory=list)
+    camera: "UnifiedCamera | None" = field(default=None, repr=False)
+
+    def directions(self, psi):
+        """Local unit directions ``g(psi)`` of the arc (shape ``(..., 3)``)."""
+        psi = np.asarray(psi, dtype=np.float64)[..., None]
+        return np.cos(psi) * self.e_a + np.sin(psi) * self.e_b
+
+    def points_local(self, psi):
+        """3-D points of the (infinite) line seen along ``g(psi)`` (local frame)."""
+        g = self.directions(psi)
+        m = self.p1_local - self.p0_local
+        s = np.linalg.norm(np.cross(self.p0_local, m)) / np.linalg.norm(np.cross(g, m), axis=-1)
+        return s[..., None] * g
+
+    def pixels(self, psi):
+        """Pixel coordinates of the arc at parameter(s) ``psi``.
+
+        Examples
+        --------
+        >>> cam = UnifiedCamera.hyperbolic(1.4, 1.0, (400, 400), f=500.0, theta_min=60.0)
+        >>> li = cam.line_image([-3.0, 1.0, -0.5], [3.0, 1.2, -0.3])
+        >>> px = li.pixels(np.linspace(0.0, li.psi_end, 7))
+        >>> h = np.c_[px, np.ones(7)]
+        >>> bool(np.max(np.abs(np.einsum('ij,jk,ik->i', h, li.conic, h))) < 1e-12)
+        True
+        """
+        if self.camera is None:
+            raise ValueError("ConicLineImage has no camera attached")
+        return self.camera.direction_to_pixel(self.directions(psi))
+
+    def tangents(self, psi):
+        """Pixel velocity ``d px / d psi`` along the arc (shape ``(..., 2)``)."""
+        psi = np.asarray(psi, dtype=np.float64)
+        dg = -np.sin(psi)[..., None] * self.e_a + np.cos(psi)[..., None] * self.e_b
+        return self.camera.pixel_derivative(self.directions(psi), dg)
+
+
+# ----------------------------------------------------------------------------
+# the camera
+# ----------------------------------------------------------------------------
+
+@dataclass
+class UnifiedCamera:
+    """Central catadioptric camera in the unified (sphere) model, cv2.omnidir style.
+
+    Parameters
+    ----------
+    K : array_like, shape (3, 3)
+        ``[[fx, s, cx], [0, fy, cy], [0, 0, 1]]`` in raycga's continuous pixel
+        coordinates (pixel centres at ``i + 0.5``).
+    xi : float
+        Mirror parameter ``xi >= 0`` (1: paraboloid, 0: perspective).
+    R_cam_from_local : array_like, shape (3, 3)
+        Proper rotation from the mirror-local frame to the omnidir camera frame.
+    to_local : array_like, shape (4, 4)
+        World -> mirror-local (rigid + uniform scale).
+    resolution : (int, int)
+        ``(W, H)``.
+    theta_min, theta_max : float
+        Visible viewing directions, degrees from local ``+z``.
+    alpha, ell : float, optional
+        The mirror (eccentricity, semi-latus rectum, local units), for the
+        mirror points of :meth:`pixel_to_ray` and the occlusion test of
+        :meth:`project`; ``None``: no mirror surface (every point in the
+        visible range is seen).
+    mirror_side : {+1, -1}
+        ``+1`` if the mirror point lies along the viewing direction (convex
+        rigs: para-, hyper-catadioptric), ``-1`` if opposite (ellipsoid: the
+        light passes through the focus first).
+    rig : str
+        Free-form name of the rig (``'para'``, ``'hyper'``, ``'ellipsoidal'``).
+
+    Examples
+    --------
+    >>> cam = UnifiedCamera.para(ell=1.0, width=4.0, resolution=(200, 200), theta_min=30.0)
+    >>> cam.K
+    array([[ 50.,   0., 100.],
+           [  0., -50., 100.],
+           [  0.,   0.,   1.]])
+    >>> cam.direction_to_pixel([1.0, 0.0, 0.0])      # theta = 90 deg: radius gamma
+    array([150., 100.])
+    """
+
+    K: np.ndarray
+    xi: float
+    R_cam_from_local: np.ndarray = field(default_factory=lambda: _RX_PI.copy())
+    to_local: np.ndarray = field(default_factory=lambda: np.eye(4))
+    resolution: tuple = (512, 512)
+    theta_min: float = 0.0
+    theta_max: float = 180.0
+    alpha: float | None = None
+    ell: float | None = None
+    mirror_side: int = 1
+    rig: str = ""
+
+    def __post_init__(self):
+        K = np.asarray(self.K, dtype=np.float64)
+        if K.shape != (3, 3) or not np.all(np.isfinite(K)):
+            raise ValueError("K must be a finite 3x3 matrix")
+        if K[1, 0] != 0 or K[2, 0] != 0 or K[2, 1] != 0 or K[2, 2] != 1:
+            raise ValueError("K must be [[fx, s, cx], [0, fy, cy], [0, 0, 1]]")
+        if K[0, 0] == 0 or K[1, 1] == 0:
+            raise ValueError("K must have non-zero fx and fy")
+        self.K = K
+        self.xi = float(self.xi)
+        if not (math.isfinite(self.xi) and self.xi >= 0):
+            raise ValueError(f"xi must be finite and >= 0 (got {self.xi})")
+        R = np.asarray(self.R_cam_from_local, dtype=np.float64)
+        if R.shape != (3, 3) or not np.allclose(R.T @ R, np.eye(3), atol=1e-9) \
+                or np.linalg.det(R) < 0:
+            raise ValueError("R_cam_from_local must be a proper rotation (3x3, det +1)")
+        self.R_cam_from_local = R
+        self.to_local = _check_similarity(self.to_local, "to_local")
+        self.resolution = (int(self.resolution[0]), int(self.resolution[1]))
+        if min(self.resolution) <= 0:
+            raise ValueError("resolution must be positive")
+        self.theta_min, self.theta_max = float(self.theta_min), float(self.theta_max)
+        if not (0.0 <= self.theta_min < self.theta_max <= 180.0):
+            raise ValueError("need 0 <= theta_min < theta_max <= 180 (degrees)")
+        if self.mirror_side not in (1, -1):
+            raise ValueError("mirror_side must be +1 or -1")
+        if (self.alpha is None) != (self.ell is None):
+            raise ValueError("give both alpha and ell, or neither")
+        if self.alpha is not None:
+            self.alpha, self.ell = float(self.alpha), float(self.ell)
+            if not (self.alpha >= 0 and self.ell > 0):
+                raise ValueError("need alpha >= 0 and ell > 0")
+        self._Kinv = np.linalg.inv(K)
+        self.to_world = np.linalg.inv(self.to_local)
+        self._local_scale = float(np.cbrt(np.linalg.det(self.to_local[:3, :3])))
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def para(cls, ell, width, resolution, theta_min=45.0, theta_max=180.0, to_world=None):
+        """Para-catadioptric rig (``xi = 1``): orthographic camera, paraboloid.
+
+        ``width`` is the orthographic image width in local units (the
+        ``catadioptric`` sensor's ``width``), the image centre lies on the
+        axis; ``gamma = (W / width) ell`` (see the module notes).
+
+        Returns
+        -------
+        UnifiedCamera
+        """
+        W, H = int(resolution[0]), int(resolution[1])
+        if not (ell > 0 and width > 0):
+            raise ValueError("need ell > 0 and width > 0")
+        g = W / float(width) * float(ell)
+        K = np.array([[g, 0.0, W / 2.0], [0.0, -g, H / 2.0], [0.0, 0.0, 1.0]])
+        return cls(K, 1.0, _RX_PI.copy(), _to_local(to_world), (W, H), theta_min, theta_max,
+                   1.0, float(ell), 1, "para")
+
+    @classmethod
+    def from_para(cls, cam):
+        """The unified model of a :class:`~raycga.catadioptric.ParaCatadioptricCamera`.
+
+        Its pixel map is ``A_L ell (d_x, d_y) / (1 - d_z) + a`` with ``A_L = s
+        Q`` (``Q`` orthogonal).  With ``R = [[P, 0], [0, -1]]`` (``det P =
+        -1``) and ``K_2 P = s ell Q``: if ``det Q = +1`` (a plain, mirrored,
+        image) ``P = diag(1, -1) Q`` and ``K_2 = s ell diag(1, -1)`` (``fy <
+        0``); if ``det Q = -1`` (the pixel map already flips) ``P = Q`` and
+        ``K_2 = s ell I``.
+
+        Examples
+        --------
+        >>> from raycga.catadioptric import ParaCatadioptricCamera
+        >>> pc = ParaCatadioptricCamera.centered(1.0, 40.0, 175.0, (128, 128))
+        >>> uc = UnifiedCamera.from_para(pc)
+        >>> u = np.array([[0.3, -0.5, -0.2], [0.1, 0.9, 0.3]])
+        >>> bool(np.allclose(uc.project(u)[0], pc.project(u)[0], atol=1e-12))
+        True
+        """
+        s = cam.scale_px
+        Q = cam.A[:, :2] / s
+        if np.linalg.det(Q) > 0:
+            P = np.diag([1.0, -1.0]) @ Q
+            K2 = s * cam.ell * np.diag([1.0, -1.0])
+        else:
+            P = Q.copy()
+            K2 = s * cam.ell * np.eye(2)
+        R = np.zeros((3, 3))
+        R[:2, :2] = P
+        R[2, 2] = -1.0
+        K = np.eye(3)
+        K[:2, :2] = K2
+        K[:2, 2] = cam.A[:, 2]
+        return cls(K, 1.0, R, cam.to_local, cam.resolution, cam.theta_min, cam.theta_max,
+                   1.0, cam.ell, 1, "para")
+
+    @classmethod
+    def _pinhole_K(cls, resolution, f, fov, principal_point):
+        f = cls._focal(resolution, f, fov)
+        W, H = resolution
+        cx, cy = (W / 2.0, H / 2.0) if principal_point is None else map(float, principal_point)
+        return np.array([[f, 0.0, cx], [0.0, f, cy], [0.0, 0.0, 1.0]])
+
+    @staticmethod
+    def _focal(resolution, f, fov):
+        if (f is None) == (fov is None):
+            raise ValueError("give exactly one of f (pixels) and fov (degrees)")
+        if f is None:
+            fov = float(fov)
+            if not 0.0 < fov < 180.0:
+                raise ValueError(f"fov must be in (0, 180) degrees (got {fov})")
+            f = resolution[0] / 2.0 / math.tan(math.radians(fov) / 2.0)
+        f = float(f)
+        if not (f > 0 and math.isfinite(f)):
+            raise ValueError(f"the focal length must be positive (got {f})")
+        return f
+
+    @classmethod
+    def from_pinhole(cls, alpha, ell, K_pin, R_pin, resolution, theta_min=None, theta_max=180.0,
+                     to_world=None, atol=1e-9):
+        """Pinhole with any intrinsics at the second focus, optical axis on the mirror axis.
+
+        Parameters
+        ----------
+        alpha, ell : float
+            Eccentricity (``0 < alpha < 1`` or ``alpha > 1``) and semi-latus rectum.
+        K_pin : array_like (3, 3)
+            The pinhole's intrinsics (continuous pixels): pixel ``= K_pin (q_x
+            / q_z, q_y / q_z, 1)`` for ``q`` in its camera frame.
+        R_pin : array_like (3, 3)
+            Proper rotation, mirror-local -> pinhole frame (rows: camera axes);
+            its optical axis ``R_pin[2]`` must be ``+z`` or ``-z`` (within
+            ``atol``): a tilted pinhole at ``F2`` is central too, but the
+            cv2.omnidir model (a camera on the mirror axis) cannot express it.
+        resolution, theta_min, theta_max, to_world
+            As for :meth:`hyperbolic` (``theta_*`` describe the mirror patch).
+
+        Notes
+        -----
+        With ``sigma = +1`` (hyperboloid: the mirror point ``p = sigma r d``
+        lies along the viewing direction ``d``) or ``-1`` (ellipsoid),
+        ``R_pin = [[B, 0], [0, sigma_c]]`` and ``z2`` the focus, ``q = R_pin (p -
+        F2)`` gives ``q_xy / q_z = k B d_xy / (xi - sigma d_z)`` with ``k = -sigma
+        sigma_c (1 - alpha**2) / (1 + alpha**2)`` (the derivation of the
+        module notes with ``c = z2 / ell = 2 alpha / (1 - alpha**2)``).  The
+        unified frame ``v = R d`` with ``v_z = -sigma d_z`` and ``v_xy = P
+        d_xy`` (``det P = -sigma``) gives ``m = P d_xy / (v_z + xi)``, so the
+        pixel is ``K_pin (k B P^-1 m, 1)``.  ``k B P^-1`` has determinant ``-sigma
+        sigma_c k**2``; choosing ``P = sign(k) diag(1, e) B`` with ``e = -sigma
+        sigma_c`` makes it ``|k| diag(1, e)``, and ``K = K_pin diag(|k|, e |k|, 1)``
+        stays upper triangular.  The camera must look towards ``F1`` (``sigma_c =
+        sigma``); then ``e = -1``: a mirrored image, ``fy`` of the opposite sign
+        to the pinhole's.  (A pinhole at an ellipsoid's ``F2`` looking away from
+        ``F1``, at the far cap, sees directions with ``d_z + xi < 0``, behind the
+        model's projection centre: its inverse would pick the wrong root.)
+
+        Returns
+        -------
+        UnifiedCamera
+        """
+        alpha, ell = float(alpha), float(ell)
+        if not (alpha > 0 and alpha != 1.0 and ell > 0):
+            raise ValueError("a pinhole rig needs 0 < alpha != 1 and ell > 0 (alpha = 1: use the "
+                             "orthographic camera, para(); alpha = 0: no single viewpoint)")
+        K_pin = np.asarray(K_pin, dtype=np.float64)
+        R_pin = np.asarray(R_pin, dtype=np.float64)
+        if R_pin.shape != (3, 3) or not np.allclose(R_pin @ R_pin.T, np.eye(3), atol=1e-9) \
+                or np.linalg.det(R_pin) < 0:
+            raise ValueError("R_pin must be a proper rotation")
+        if K_pin.shape != (3, 3) or not np.allclose(K_pin[[1, 2, 2], [0, 0, 1]], 0) \
+                or K_pin[2, 2] != 1:
+            raise ValueError("K_pin must be [[fx, s, cx], [0, fy, cy], [0, 0, 1]]")
+        sc = R_pin[2, 2]
+        if abs(abs(sc) - 1.0) > atol or np.max(np.abs(R_pin[2, :2])) > atol:
+            raise ValueError("the pinhole's optical axis is not the mirror axis: a pinhole at the "
+                             "second focus is central, but the cv2.omnidir model (camera on the "
+                             "mirror axis) cannot express a tilted one")
+        sc = 1.0 if sc > 0 else -1.0
+        sigma = 1.0 if alpha > 1.0 else -1.0
+        if sigma > 0 and sc < 0:
+            raise ValueError("the pinhole at the hyperboloid's second focus looks away from the "
+                             "mirror (it must look along +z)")
+        if sigma < 0 and sc > 0:
+            raise ValueError("the pinhole at the ellipsoid's second focus looks away from the "
+                             "focus (+z, at the far cap): the unified model covers the rig looking "
+                             "along -z at the mirror around the near vertex only")
+        W, H = int(resolution[0]), int(resolution[1])
+        if sigma > 0:
+            asym = math.degrees(math.acos(1.0 / alpha))
+            if theta_min is None:
+                theta_min = min(asym + 5.0, 0.5 * (asym + theta_max))
+            if theta_min <= asym:
+                raise ValueError(f"theta_min {theta_min:g} deg must exceed the hyperboloid's "
+                                 f"asymptote angle arccos(1/alpha) = {asym:.6g} deg (the sheet is "
+                                 "unbounded there)")
+            view = (float(theta_min), float(theta_max))
+        else:
+            theta_min = 90.0 if theta_min is None else theta_min
+            view = (180.0 - float(theta_max), 180.0 - float(theta_min))
+        B = R_pin[:2, :2]
+        k = -sigma * sc * (1.0 - alpha * alpha) / (1.0 + alpha * alpha)
+        e = -sigma * sc
+        P = math.copysign(1.0, k) * np.diag([1.0, e]) @ B
+        R = np.zeros((3, 3))
+        R[:2, :2] = P
+        R[2, 2] = -sigma
+        K = np.eye(3)
+        K[:2, :2] = K_pin[:2, :2] @ np.diag([abs(k), e * abs(k)])
+        K[:2, 2] = K_pin[:2, 2]
+        return cls(K, 2.0 * alpha / (1.0 + alpha * alpha), R, _to_local(to_world), (W, H),
+                   view[0], view[1], alpha, ell, int(sigma), "hyper" if sigma > 0 else "ellipsoidal")
+
+    @classmethod
+    def hyperbolic(cls, alpha, ell, resolution, f=None, *, fov=None, principal_point=None,
+                   theta_min=None, theta_max=180.0, to_world=None):
+        """Hyper-catadioptric rig: pinhole at ``F2`` (``-z`` side) looking along ``+z``.
+
+        Parameters
+        ----------
+        alpha : float
+            Eccentricity, ``> 1``.
+        ell : float
+            Semi-latus rectum (local units).
+        resolution : (int, int)
+        f : float, optional
+            Focal length in pixels (or give ``fov``, the full horizontal field
+            of view in degrees: ``f = W / 2 / tan(fov / 2)``).
+        principal_point : (float, float), optional
+            Default: the image centre ``(W/2, H/2)``.
+        theta_min, theta_max : float
+            Mirror patch (degrees; as seen from ``F1``).  ``theta_min`` must
+            exceed the asymptote angle ``arccos(1 / alpha)`` (default: 5 deg
+            beyond it).
+        to_world : array_like (4, 4), optional
+            Mirror-local -> world.
+
+        Returns
+        -------
+        UnifiedCamera
+            ``xi = 2 alpha / (1 + alpha**2)``, ``gamma = f (alpha**2 - 1) /
+            (alpha**2 + 1)``, ``R_cam_from_local = R_x(pi)``, ``fy = -gamma``.
+        """
+        alpha, ell = float(alpha), float(ell)
+        if not (alpha > 1.0 and ell > 0):
+            raise ValueError(f"a hyperboloid needs alpha > 1 and ell > 0 (got {alpha}, {ell})")
+        W, H = int(resolution[0]), int(resolution[1])
+        K_pin = cls._pinhole_K((W, H), f, fov, principal_point)
+        return cls.from_pinhole(alpha, ell, K_pin, np.eye(3), (W, H), theta_min, theta_max,
+                                to_world)
+
+    @classmethod
+    def ellipsoidal(cls, alpha, ell, resolution, f=None, *, fov=None, principal_point=None,
+                    theta_min=90.0, theta_max=180.0, to_world=None):
+        """Ellipsoidal rig: pinhole at ``F2`` (``+z`` side) looking along ``-z``.
+
+        ``theta_min, theta_max`` describe the *mirror patch* (degrees, as seen
+        from ``F1``, like the shape's parameters); the visible viewing
+        directions are ``[180 - theta_max, 180 - theta_min]``.  Image column
+        ``u`` grows along local ``+x``, row ``v`` along ``-y``.  Other
+        parameters as for :meth:`hyperbolic`.
+
+        Returns
+        -------
+        UnifiedCamera
+            ``xi = 2 alpha / (1 + alpha**2)``, ``gamma = f (1 - alpha**2) /
+            (1 + alpha**2)``, ``R_cam_from_local = R_z(pi)``, ``fy = -gamma``,
+            ``mirror_side = -1``.
+
+        Examples
+        --------
+        >>> cam = UnifiedCamera.ellipsoidal(0.6, 1.0, (300, 300), f=400.0)
+        >>> cam.theta_min, cam.theta_max, round(cam.xi, 12)
+        (0.0, 90.0, 0.882352941176)
+        >>> cam.direction_to_pixel([0.0, 0.0, 1.0])      # straight up: principal point
+        array([150., 150.])
+        """
+        alpha, ell = float(alpha), float(ell)
+        if not (0.0 < alpha < 1.0 and ell > 0):
+            raise ValueError(f"an ellipsoid needs 0 < alpha < 1 and ell > 0 (got {alpha}, {ell})")
+        W, H = int(resolution[0]), int(resolution[1])
+        K_pin = cls._pinhole_K((W, H), f, fov, principal_point)
+        return cls.from_pinhole(alpha, ell, K_pin, np.diag([1.0, -1.0, -1.0]), (W, H),
+                                theta_min, theta_max, to_world)
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def gamma(self):
+        """Generalised focal length ``|fx|`` (pixels)."""
+        return float(abs(self.K[0, 0]))
+
+    @property
+    def principal_point(self):
+        """``(cx, cy)`` in continuous pixel coordinates."""
+        return self.K[:2, 2].copy()
+
+    def center_px(self):
+        """Pixel of the mirror axis (the principal point)."""
+        return self.principal_point
+
+    # ------------------------------------------------------------------ frames
+    def world_to_local(self, pts):
+        """Apply ``to_local`` to points, shape (..., 3)."""
+        pts = np.asarray(pts, dtype=np.float64)
+        return pts @ self.to_local[:3, :3].T + self.to_local[:3, 3]
+
+    def local_to_world(self, pts):
+        """Apply ``to_world`` to points, shape (..., 3)."""
+        pts = np.asarray(pts, dtype=np.float64)
+        return pts @ self.to_world[:3, :3].T + self.to_world[:3, 3]
+
+    def local_dir_to_world(self, d):
+        """Rotate local directions to world and normalise."""
+        d = np.asarray(d, dtype=np.float64) @ self.to_world[:3, :3].T
+        return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+    def pixel_centers(self):
+        """Pixel centres, shape (H, W, 2), as ``(col + 0.5, row + 0.5)``."""
+        W, H = self.resolution
+        uu, vv = np.meshgrid(np.arange(W) + 0.5, np.arange(H) + 0.5)
+        return np.stack([uu, vv], axis=-1)
+
+    def in_image(self, px):
+        """True where continuous pixel coordinates are inside the image."""
+        px = np.asarray(px, dtype=np.float64)
+        W, H = self.resolution
+        return (px[..., 0] >= 0) & (px[..., 0] <= W) & (px[..., 1] >= 0) & (px[..., 1] <= H)
+
+    def theta_of_direction(self, u):
+        """Angle of (local) directions from local ``+z``, degrees."""
+        u = np.asarray(u, dtype=np.float64)
+        c = u[..., 2] / np.linalg.norm(u, axis=-1)
+        return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
+
+    def in_view_direction(self, u):
+        """True for viewing directions inside ``[theta_min, theta_max]``, in
+        the model's domain and (convex rigs) on the mirror sheet.
+
+        For the ellipsoid (``mirror_side = -1``) the directions whose ray,
+        after passing the focus, would meet the mirror patch again (``theta``
+        in the patch, ``[180 - theta_max, 180 - theta_min]``) are excluded, as
+        the ``catadioptric`` sensor gives those rays zero weight.
+        """
+        u = np.asarray(u, dtype=np.float64)
+        un = u / np.linalg.norm(u, axis=-1, keepdims=True)
+        t = self.theta_of_direction(u)
+        ok = (t >= self.theta_min) & (t <= self.theta_max)
+        vz = un @ self.R_cam_from_local[2]
+        ok &= vz + self.xi > 0
+        if self.alpha is not None:
+            ok &= 1.0 - self.mirror_side * self.alpha * un[..., 2] > 0
+            if self.mirror_side < 0:
+                ok &= ~((t >= 180.0 - self.theta_max) & (t <= 180.0 - self.theta_min))
+        return ok
+
+    def view_boundaries(self):
+        """Polar angles (degrees, strictly between 0 and 180) where the visible
+        range of viewing directions ends: its rims."""
+        b = [self.theta_min, self.theta_max]
+        if self.alpha is not None and self.mirror_side < 0:
+            b += [180.0 - self.theta_max, 180.0 - self.theta_min]
+        return sorted({x for x in b if 0.0 < x < 180.0})
+
+    #: alias: the validator's name for the visible range test
+    in_mirror_direction = in_view_direction
+
+    def mirror_distance(self, u):
+        """Distance from ``F1`` to the mirror point of viewing direction ``u``
+        (``ell / (1 - sigma alpha u_z)``, ``sigma = mirror_side``); ``0`` without a mirror."""
+        u = np.asarray(u, dtype=np.float64)
+        un = u / np.linalg.norm(u, axis=-1, keepdims=True)
+        if self.alpha is None:
+            return np.zeros(un.shape[:-1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return self.ell / (1.0 - self.mirror_side * self.alpha * un[..., 2])
+
+    def mirror_point(self, u):
+        """Mirror point (local) of viewing direction(s) ``u``."""
+        u = np.asarray(u, dtype=np.float64)
+        un = u / np.linalg.norm(u, axis=-1, keepdims=True)
+        return (self.mirror_side * self.mirror_distance(un))[..., None] * un
+
+    def depth_ok(self, u, s, margin=0.0):
+        """Whether points at distance ``s`` from ``F1`` along viewing
+        direction(s) ``u`` are seen (not hidden by the mirror), with ``margin``.
+
+        Convex rigs: the point must lie beyond the mirror, ``s - margin > r(u)``.
+        Ellipsoid: the light passes through ``F1`` to the mirror at ``-u``;
+        any point beyond ``F1`` is seen (directions in which the mirror patch
+        would block it are outside the visible range, :meth:`in_view_direction`).
+        """
+        u = np.asarray(u, dtype=np.float64)
+        s = np.asarray(s, dtype=np.float64)
+        if self.alpha is None or self.mirror_side < 0:
+            return np.broadcast_to(s > margin, np.broadcast_shapes(s.shape, u.shape[:-1])).copy()
+        un = u / np.linalg.norm(u, axis=-1, keepdims=True)
+        return s - margin > self.mirror_distance(un)
+
+    # ------------------------------------------------------------------ the model
+    def direction_to_pixel(self, u):
+        """Local viewing direction(s) -> continuous pixels (``nan`` outside the domain).
+
+        Examples
+        --------
+        >>> cam = UnifiedCamera.para(1.0, 4.0, (100, 100))
+        >>> cam.direction_to_pixel([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0]])
+        array([[50., 75.],
+               [50., 50.]])
+        """
+        u = np.asarray(u, dtype=np.float64)
+        v = u @ self.R_cam_from_local.T
+        v = v / np.linalg.norm(v, axis=-1, keepdims=True)
+        den = v[..., 2] + self.xi
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = np.where(den > 0, v[..., 0] / den, np.nan)
+            y = np.where(den > 0, v[..., 1] / den, np.nan)
+        K = self.K
+        return np.stack([K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2]], axis=-1)
+
+    def _normalised(self, px):
+        px = np.asarray(px, dtype=np.float64)
+        Ki = self._Kinv
+        x = Ki[0, 0] * px[..., 0] + Ki[0, 1] * px[..., 1] + Ki[0, 2]
+        y = Ki[1, 1] * px[..., 1] + Ki[1, 2]
+        return x, y
+
+    def _lam(self, rho):
+        """``lam(rho) = (xi + sqrt(1 + (1 - xi**2) rho)) / (1 + rho)`` and ``d lam / d rho``."""
+        xi = self.xi
+        q = 1.0 + (1.0 - xi * xi) * rho
+        with np.errstate(invalid="ignore"):
+            s = np.sqrt(np.where(q >= 0, q, np.nan))
+        lam = (xi + s) / (1.0 + rho)
+        ds = (1.0 - xi * xi) / (2.0 * s)
+        dlam = (ds * (1.0 + rho) - (xi + s)) / (1.0 + rho) ** 2
+        return lam, dlam
+
+    def pixel_to_direction(self, px):
+        """Continuous pixel(s) -> local unit viewing direction(s) (exact inverse).
+
+        ``m = K^-1 (u, v, 1)``; ``v = lam (m_x, m_y, 1) - xi e_z`` with ``lam =
+        (xi + sqrt(1 + (1 - xi**2) |m|**2)) / (1 + |m|**2)`` (the root with
+        ``v_z + xi = lam > 0``); ``u = R^T v``.  ``nan`` where no direction
+        exists (``xi > 1`` only).
+
+        Examples
+        --------
+        >>> cam = UnifiedCamera.para(1.0, 4.0, (100, 100))
+        >>> cam.pixel_to_direction([[50.0, 50.0], [75.0, 50.0]])
+        array([[ 0.,  0., -1.],
+               [ 1.,  0.,  0.]])
+        """
+        x, y = self._normalised(px)
+        rho = x * x + y * y
+        lam, _ = self._lam(rho)
+        v = np.stack([lam * x, lam * y, lam - self.xi], axis=-1)
+        return v @ self.R_cam_from_local
+
+    def direction_jacobian(self, px):
+        """``d u / d px`` (local, shape ``(..., 3, 2)``) of :meth:`pixel_to_direction`.
+
+        With ``P = (x, y, 1)``: ``d v / d m = lam [e_x e_y] + 2 lam' P (x, y)``,
+        times ``K_2^-1`` (upper-left 2x2 of ``K^-1``), rotated by ``R^T``.
+        """
+        x, y = self._normalised(px)
+        rho = x * x + y * y
+        lam, dlam = self._lam(rho)
+        P = np.stack([x, y, np.ones_like(x)], axis=-1)
+        J = 2.0 * dlam[..., None, None] * P[..., :, None] * np.stack([x, y], axis=-1)[..., None, :]
+        J[..., 0, 0] += lam
+        J[..., 1, 1] += lam
+        Jpx = J @ self._Kinv[:2, :2]
+        return np.einsum("ji,...jk->...ik", self.R_cam_from_local, Jpx)
+
+    def solid_angle(self, px):
+        """Solid angle per unit pixel area (sr / px**2) at pixel(s) ``px``.
+
+        Closed form: ``|d v/dx x d v/dy| = lam sqrt(4 rho lam'**2 + (lam + 2
+        rho lam')**2)`` (``rho = |m|**2``) divided by ``|det K_2|``; for ``xi = 1``
+        this is ``(2 / (gamma (1 + rho)))**2``, the inverse square of the
+        conformal scale of :meth:`ParaCatadioptricCamera.scale_at_pixel`.
+
+        Examples
+        --------
+        >>> cam = UnifiedCamera.para(1.0, 4.0, (100, 100))
+        >>> float(cam.solid_angle([50.0, 50.0]))      # (2 / gamma)**2 at the centre
+        0.0064
+        """
+        x, y = self._normalised(px)
+        rho = x * x + y * y
+        lam, dlam = self._lam(rho)
+        a = np.abs(lam) * np.sqrt(4.0 * rho * dlam ** 2 + (lam + 2.0 * rho * dlam) ** 2)
+        return a / abs(self.K[0, 0] * self.K[1, 1])
+
+    def scale_at_pixel(self, px):
+        """Smallest pixels-per-radian at pixel(s) ``px``: ``1 / sigma_max(d u / d px)``.
+
+        Equals the conformal scale of the para-catadioptric camera for ``xi = 1``.
+        """
+        J = self.direction_jacobian(px)
+        JtJ = np.swapaxes(J, -1, -2) @ J
+        a, b, c = JtJ[..., 0, 0], JtJ[..., 0, 1], JtJ[..., 1, 1]
+        smax2 = 0.5 * (a + c) + np.sqrt(0.25 * (a - c) ** 2 + b * b)
+        return 1.0 / np.sqrt(smax2)
+
+    def pixel_derivative(self, u, du):
+        """Pixel velocity of a direction moving with (local) velocity ``du``
+        at the unit direction ``u``: ``K_2 d m``, ``d m = (dv_xy (v_z + xi) -
+        v_xy dv_z) / (v_z + xi)**2``."""
+        u = np.asarray(u, dtype=np.float64)
+        du = np.asarray(du, dtype=np.float64)
+        v = u @ self.R_cam_from_local.T
+        dv = du @ self.R_cam_from_local.T
+        den = v[..., 2] + self.xi
+        dm = (dv[..., :2] * den[..., None] - v[..., :2] * dv[..., 2:3]) / (den ** 2)[..., None]
+        return dm @ self.K[:2, :2].T
+
+    # ------------------------------------------------------------------ projection
+    def project(self, points_world):
+        """Project world points to continuous pixels.
+
+        Returns
+        -------
+        px : ndarray, shape (N, 2)
+        visible : ndarray of bool, shape (N,)
+            In the visible range, not hidden by the mirror, inside the image.
+
+        Examples
+        --------
+        >>> cam = UnifiedCamera.para(1.0, 4.0, (100, 100), theta_min=30.0)
+        >>> cam.project([[0.0, 0.0, -3.0], [0.0, 0.0, -0.2]])   # the second is inside the mirror
+        (array([[50., 50.],
+               [50., 50.]]), array([ True, False]))
+        """
+        P = np.atleast_2d(np.asarray(points_world, dtype=np.float64))
+        Pl = self.world_to_local(P)
+        dist = np.linalg.norm(Pl, axis=-1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = Pl / dist[:, None]
+        px = self.direction_to_pixel(u)
+        fin = np.all(np.isfinite(px), axis=-1)
+        with np.errstate(invalid="ignore"):
+            vis = fin & self.in_view_direction(u) & self.in_image(px) & self.depth_ok(u, dist)
+        return px, vis
+
+    def pixel_to_ray(self, px, return_mask=False):
+        """Viewing ray of continuous pixel(s): origin on the mirror (world) and
+        unit direction (world); ``mask`` (optional): direction in the visible range.
+
+        Without a mirror (``alpha is None``) the origin is the viewpoint.
+        """
+        px = np.atleast_2d(np.asarray(px, dtype=np.float64))
+        o, d, mask = self.local_rays(px)
+        out = (self.local_to_world(o), self.local_dir_to_world(d))
+        return out + (mask,) if return_mask else out
+
+    def local_rays(self, px):
+        """``(origin, direction, mask)`` of pixels' viewing rays in the local frame."""
+        px = np.asarray(px, dtype=np.float64)
+        u = self.pixel_to_direction(px)
+        fin = np.all(np.isfinite(u), axis=-1)
+        u = np.where(fin[..., None], u, np.array([0.0, 0.0, 1.0]))
+        if self.alpha is None:
+            o = np.zeros_like(u)
+        else:
+            o = self.mirror_point(u)
+        return o, u, fin & self.in_view_direction(u)
+
+    # ------------------------------------------------------------------ line images
+    def line_normal(self, p0, p1):
+        """Unit normal (local) of the plane through ``F1`` and the line
+        ``p0 p1`` (world), from the CGA plane ``F(0) ^ F(a) ^ F(b) ^ n`` and
+        oriented as the moment ``a x (b - a)``; ``None`` if the line passes
+        through the viewpoint.
+
+        Examples
+        --------
+        >>> cam = UnifiedCamera.para(1.0, 4.0, (100, 100))
+        >>> cam.line_normal([1.0, 0.0, -1.0], [1.0, 1.0, -1.0])
+        array([0.70710678, 0.        , 0.70710678])
+        """
+        from raycga import cga
+
+        a = self.world_to_local(np.asarray(p0, dtype=np.float64))
+        b = self.world_to_local(np.asarray(p1, dtype=np.float64))
+        sc = max(np.linalg.norm(a), np.linalg.norm(b), 1e-300)
+        an, bn = a / sc, b / sc
+        m, _ = cga.plane_normal(cga.plane(cga.up(np.zeros(3)), cga.up(an), cga.up(bn)))
+        m = -np.asarray(m, dtype=np.float64)          # the CGA plane's normal is -(a x b)
+        nm = float(np.linalg.norm(m))
+        if nm <= 1e-13 * max(np.linalg.norm(an) * np.linalg.norm(bn - an), 1e-300):
+            return None
+        return m / nm + 0.0
+
+    def conic_from_normal(self, n_local):
+        """Pixel conic (3x3, Frobenius norm 1) of the great circle ``u . n = 0``.
+
+        ``Omega = xi**2 nz**2 I - xi**2 nz (e3 n^T + n e3^T) + (xi**2 - 1) n n^T``
+        (camera-frame ``n``; module notes), ``C = K^-T Omega K^-1``.
+        """
+        n = self.R_cam_from_local @ np.asarray(n_local, dtype=np.float64)
+        n = n / np.linalg.norm(n)
+        xi2 = self.xi * self.xi
+        nz = n[2]
+        e3 = np.array([0.0, 0.0, 1.0])
+        Om = xi2 * nz * nz * np.eye(3) - xi2 * nz * (np.outer(e3, n) + np.outer(n, e3)) \
+            + (xi2 - 1.0) * np.outer(n, n)
+        C = self._Kinv.T @ Om @ self._Kinv
+        C = 0.5 * (C + C.T)
+        return C / np.linalg.norm(C)
+
+    def line_conic(self, p0, p1):
+        """Pixel-space conic (3x3 symmetric, up to scale) of the image of the
+        line through world points ``p0``, ``p1``.
+
+        Examples
+        --------
+        >>> cam = UnifiedCamera.ellipsoidal(0.5, 1.0, (200, 200), f=300.0)
+        >>> C = cam.line_conic([-2.0, 1.0, 2.0], [2.0, 1.5, 2.5])
+        >>> px, _ = cam.project([[0.0, 1.25, 2.25]])
+        >>> h = np.r_[px[0], 1.0]
+        >>> bool(abs(h @ C @ h) < 1e-12)
+        True
+        """
+        n = self.line_normal(p0, p1)
+        if n is None:
+            raise ValueError("the line passes through the viewpoint: its image is a point")
+        return self.conic_from_normal(n)
+
+    def line_image(self, p0, p1, n_samples=None, degenerate_tol=1e-9):
+        """Analytic image conic and visible arc of the segment ``p0 - p1`` (world).
+
+        Parameters
+        ----------
+        p0, p1 : array_like, shape (3,)
+        n_samples : int, optional
+            Samples of the arc used to find the visible intervals (default:
+            about 8 per pixel of arc, at least 256).
+        degenerate_tol : float
+            Threshold on ``|n_z|`` below which the image is a straight line.
+
+        Returns
+        -------
+        ConicLineImage
+
+        Examples
+        --------
+        >>> cam = UnifiedCamera.hyperbolic(2.0, 1.0, (301, 301), f=350.0, theta_min=70.0)
+        >>> li = cam.line_image([-2.0, 0.5, -1.0], [2.0, 0.5, -1.0])
+        >>> li.kind, len(li.visible), li.degenerate
+        ('hyperbola', 1, False)
+        >>> cam.line_image([1.0, 0.0, -1.0], [1.0, 0.0, 1.0]).reason
+        'line plane contains the mirror axis (n_z ~ 0): image is a straight line'
+        """
+        a = self.world_to_local(np.asarray(p0, dtype=np.float64))
+        b = self.world_to_local(np.asarray(p1, dtype=np.float64))
+        nan = float("nan")
+        n = self.line_normal(p0, p1)
+        if n is None:
+            return ConicLineImage(np.full((3, 3), nan), "degenerate", nan, nan, nan, True,
+                                  "line passes through the focus", np.full(3, nan),
+                                  np.full(3, nan), np.full(3, nan), nan, a, b, [], [], self)
+        e_a = a / np.linalg.norm(a)
+        e_b = np.cross(n, e_a)
+        psi_end = float(np.arctan2(np.dot(b, e_b), np.dot(b, e_a)))
+        if abs(n[2]) <= degenerate_tol:
+            return ConicLineImage(np.full((3, 3), nan), "degenerate", nan, nan, nan, True,
+                                  "line plane contains the mirror axis (n_z ~ 0): image is a "
+                                  "straight line", n, e_a, e_b, psi_end, a, b, [], [], self)
+        C = self.conic_from_normal(n)
+        kind = conic_type(C)
+        cx = cy = r = nan
+        if kind == "circle":
+            A = C[0, 0]
+            cx, cy = -C[0, 2] / A, -C[1, 2] / A
+            r = float(np.sqrt(max(cx * cx + cy * cy - C[2, 2] / A, 0.0)))
+        li = ConicLineImage(C, kind, float(cx), float(cy), r, False, "", n, e_a, e_b, psi_end,
+                            a, b, [], [], self)
+        if n_samples is None:
+            # about 8 samples per pixel of the arc's part inside the image
+            pc = li.pixels(np.linspace(0.0, psi_end, 513))
+            inside = self.in_image(pc)
+            seg = np.hypot(*np.diff(pc, axis=0).T)
+            length = float(np.nansum(np.where(inside[1:] | inside[:-1], seg, 0.0)))
+            n_samples = int(np.clip(8.0 * length * 513 / max(np.count_nonzero(inside), 1)
+                                    if length > 0 else 256, 256, 200000))
+        psi = np.linspace(0.0, psi_end, n_samples)
+        g = li.directions(psi)
+        pts = li.points_local(psi)
+        px = self.direction_to_pixel(g)
+        with np.errstate(invalid="ignore"):
+            ok = (self.in_view_direction(g) & self.in_image(px)
+                  & self.depth_ok(g, np.linalg.norm(pts, axis=-1))
+                  & np.all(np.isfinite(px), axis=-1))
+        d = np.diff(np.concatenate([[0], ok.astype(np.int8), [0]]))
+        runs = list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist()))
+        li.visible = [(float(psi[i]), float(psi[j - 1])) for i, j in runs if j - i >= 2]
+        li.polyline = [px[i:j] for i, j in runs if j - i >= 2]
+        return li
+
+    # ------------------------------------------------------------------ OpenCV
+    def to_opencv(self):
+        """Parameters in the convention of ``cv2.omnidir`` (JSON-ready dict).
+
+        Keys: ``K`` (3x3, OpenCV pixel convention: ``cx - 0.5``, ``cy -
+        0.5``), ``xi``, ``D`` (``[0, 0, 0, 0]``), ``rvec``, ``tvec`` (world ->
+        omnidir camera; ``t`` in world units), ``R``, ``t``, ``image_size``
+        ``[W, H]``, ``conventions`` (text) and, for reference, ``gamma``,
+        ``K_continuous`` (raycga's pixel centres at ``i + 0.5``),
+        ``R_cam_from_local``, ``to_local``, ``theta_view_deg``, ``rig``,
+        ``eccentricity``, ``semi_latus_rectum``.
+
+        Examples
+        --------
+        >>> cam = UnifiedCamera.para(1.0, 4.0, (100, 100))
+        >>> d = cam.to_opencv()
+        >>> d["K"], d["xi"], d["rvec"]
+        ([[25.0, 0.0, 49.5], [0.0, -25.0, 49.5], [0.0, 0.0, 1.0]], 1.0, [3.141592653589793, 0.0, 0.0])
+        """
+        from scipy.spatial.transform import Rotation
+
+        s = self._local_scale
+        Q = self.to_local[:3, :3] / s
+        R = self.R_cam_from_local @ Q
+        t = self.R_cam_from_local @ self.to_local[:3, 3] / s
+        rvec = Rotation.from_matrix(R).as_rotvec()
+        Kcv = self.K.copy()
+        Kcv[0, 2] -= 0.5
+        Kcv[1, 2] -= 0.5
+
+        def lst(a):
+            return np.asarray(a, dtype=np.float64).tolist()
+
+        return {
+            "model": "omnidir",
+            "K": lst(Kcv), "xi": float(self.xi), "D": [0.0, 0.0, 0.0, 0.0],
+            "rvec": lst(rvec), "tvec": lst(t), "R": lst(R), "t": lst(t),
+            "image_size": [int(self.resolution[0]), int(self.resolution[1])],
+            "gamma": self.gamma, "K_continuous": lst(self.K),
+            "R_cam_from_local": lst(self.R_cam_from_local), "to_local": lst(self.to_local),
+            "theta_view_deg": [self.theta_min, self.theta_max], "rig": self.rig,
+            "eccentricity": self.alpha, "semi_latus_rectum": self.ell,
+            "conventions": _CONVENTIONS,
+        }
+
+    def write_sidecar(self, path):
+        """Write :meth:`to_opencv` as JSON to ``path``, atomically."""
+        from raycga.render import _atomic
+
+        payload = json.dumps(self.to_opencv(), indent=2)
+        _atomic(Path(path), lambda tmp: Path(tmp).write_text(payload + "\n"))
+
+
+def _to_local(to_world):
+    if to_world is None:
+        return np.eye(4)
+    T = _check_similarity(np.asarray(to_world, dtype=np.float64), "to_world")
+    return np.linalg.inv(T)
+
+
+# ----------------------------------------------------------------------------
+# sensor parameters -> camera
+# ----------------------------------------------------------------------------
+
+def camera_from_sensor_params(params, resolution, *, rtol=1e-6):
+    """Unified camera of a ``catadioptric`` sensor's parameters.
+
+    Parameters
+    ----------
+    params : mapping
+        ``eccentricity``, ``semi_latus_rectum``, ``theta_min``, ``theta_max``
+        (degrees, the mirror patch), ``to_world`` (4x4), ``width`` (orthographic
+        image width, local units), ``perspective`` (bool; default False),
+        ``fov`` (full horizontal field of view, degrees, of the perspective
+        camera), ``camera_position`` (local; default ``F2``).
+    resolution : (int, int)
+        ``(W, H)`` of the film.
+    rtol : float
+        Relative tolerance of the central-rig tests.
+
+    Returns
+    -------
+    UnifiedCamera
+
+    Raises
+    ------
+    raycga.scene.SceneError
+        For a rig with no single viewpoint (no unified model) or bad parameters.
+
+    Examples
+    --------
+    >>> p = {"eccentricity": 1.8, "semi_latus_rectum": 1.0, "theta_min": 70.0,
+    ...      "theta_max": 180.0, "to_world": np.eye(4), "perspective": True, "fov": 40.0}
+    >>> cam = camera_from_sensor_params(p, (512, 512))
+    >>> cam.rig, round(cam.xi, 9)
+    ('hyper', 0.849056604)
+    >>> p["camera_position"] = [0.0, 0.1, second_focus(1.8, 1.0)]
+    >>> camera_from_sensor_params(p, (512, 512))
+    Traceback (most recent call last):
+    ...
+    raycga.scene.SceneError: the perspective camera is displaced from the mirror's second focus ...
+    """
+    from raycga.scene import SceneError
+
+    def get(k, default=None):
+        try:
+            v = params[k]
+        except (KeyError, TypeError):
+            return default
+        return default if v is None else v
+
+    W, H = int(resolution[0]), int(resolution[1])
+    alpha = float(get("eccentricity", 1.0))
+    ell = float(get("semi_latus_rectum", 1.0))
+    tmin, tmax = float(get("theta_min", 45.0)), float(get("theta_max", 180.0))
+    to_world = get("to_world", np.eye(4))
+    to_world = np.array(getattr(to_world, "matrix", to_world), dtype=np.float64).reshape(4, 4)
+    perspective = bool(get("perspective", False))
+    try:
+        if not perspective:
+            if abs(alpha - 1.0) > 1e-7:
+                raise SceneError(
+                    f"an orthographic camera with a mirror of eccentricity {alpha:g} has no single "
+                    "viewpoint (only the paraboloid, eccentricity 1, focuses parallel rays): "
+                    "non-central, no unified camera model")
+            width = get("width")
+            if width is None:
+                width = 2.0 * ell / math.tan(math.radians(tmin) / 2.0)
+            return UnifiedCamera.para(ell, float(width), (W, H), tmin, tmax, to_world)
+        z2 = second_focus(alpha, ell)
+        cp = get("camera_position")
+        if cp is None:
+            if not math.isfinite(z2) or alpha == 0.0:
+                raise SceneError("the perspective catadioptric sensor has no 'camera_position'")
+            cp = [0.0, 0.0, z2]
+        cp = np.asarray(cp, dtype=np.float64).ravel()
+        fov = get("fov")
+        if fov is None:
+            raise SceneError("the perspective catadioptric sensor has no 'fov' parameter")
+        # the sensor's pinhole: square pixels, principal point at the centre, looking along
+        # the axis towards the focus's plane z = 0 (camera frame (x, +-y, +-z))
+        K_pin = UnifiedCamera._pinhole_K((W, H), None, float(fov), None)
+        look = 1.0 if cp[2] < 0 else -1.0
+        R_pin = np.diag([1.0, look, look])
+        return camera_from_pinhole(alpha, ell, K_pin, R_pin, cp, (W, H), tmin, tmax, to_world,
+                                   rtol=rtol)
+    except SceneError:
+        raise
+    except ValueError as e:
+        raise SceneError(f"catadioptric sensor: {e}") from None
+
+
+def camera_from_pinhole(alpha, ell, K_pin, R_pin, position, resolution, theta_min, theta_max,
+                        to_world=None, *, rtol=1e-6, atol=1e-6):
+    """Unified camera of a pinhole (any intrinsics, orientation and position,
+    in the mirror-local frame) looking at a conic mirror, or :class:`SceneError`.
+
+    Central only when the pinhole is at the second focus of an ellipsoid or a
+    hyperboloid (within ``rtol`` of the focal distance); its optical axis must
+    lie on the mirror axis (within ``atol``; it is then snapped to it).
+
+    Examples
+    --------
+    >>> R = np.diag([1.0, -1.0, -1.0])
+    >>> K = [[300.0, 0.0, 100.0], [0.0, 300.0, 100.0], [0.0, 0.0, 1.0]]
+    >>> cam = camera_from_pinhole(0.5, 1.0, K, R, [0, 0, second_focus(0.5, 1.0)], (200, 200),
+    ...                           90.0, 180.0)
+    >>> cam.rig, float(cam.K[0, 0])
+    ('ellipsoidal', 180.0)
+    >>> camera_from_pinhole(0.0, 1.0, K, R, [0, 0, 2.0], (200, 200), 90.0, 180.0)
+    Traceback (most recent call last):
+    ...
+    raycga.scene.SceneError: a spherical mirror (eccentricity 0) has no single viewpoint: non-central, no unified camera model
+    """
+    from raycga.scene import SceneError
+
+    alpha, ell = float(alpha), float(ell)
+    if alpha == 0.0:
+        raise SceneError("a spherical mirror (eccentricity 0) has no single viewpoint: "
+                         "non-central, no unified camera model")
+    if abs(alpha - 1.0) <= 1e-7:
+        raise SceneError("a perspective camera with a paraboloid has no single viewpoint "
+                         "(the paraboloid's second focus is at infinity: use the orthographic "
+                         "camera): non-central, no unified camera model")
+    z2 = second_focus(alpha, ell)
+    cp = np.asarray(position, dtype=np.float64).ravel()
+    off = float(np.linalg.norm(cp - [0.0, 0.0, z2]))
+    if off > rtol * max(abs(z2), ell):
+        raise SceneError(
+            f"the perspective camera is displaced from the mirror's second focus "
+            f"(0, 0, {z2:.6g}) by {off:.3g} local units: non-central, no unified camera model")
+    R_pin = np.array(R_pin, dtype=np.float64)
+    if R_pin.shape != (3, 3):
+        raise SceneError("R_pin must be 3x3")
+    if np.max(np.abs(R_pin[2, :2])) > atol or np.max(np.abs(R_pin[:2, 2])) > atol:
+        raise SceneError("the pinhole at the second focus does not look along the mirror axis: "
+                         "central, but the cv2.omnidir model (camera on the mirror axis) cannot "
+                         "express a tilted camera")
+    U, _, Vt = np.linalg.svd(R_pin[:2, :2])
+    R_pin[:2, :2] = U @ Vt
+    R_pin[2, :2] = R_pin[:2, 2] = 0.0
+    R_pin[2, 2] = math.copysign(1.0, R_pin[2, 2])
+    try:
+        return UnifiedCamera.from_pinhole(alpha, ell, K_pin, R_pin, resolution, theta_min,
+                                          theta_max, to_world)
+    except ValueError as e:
+        raise SceneError(str(e)) from None
+
+
+# ----------------------------------------------------------------------------
+# sidecars next to renders
+# ----------------------------------------------------------------------------
+
+def sidecar_path(render_path):
+    """Where the camera sidecar of a render goes: ``image.exr -> image.omnidir.json``.
+
+    Examples
+    --------
+    >>> sidecar_path("renders/hyper.exr").as_posix()
+    'renders/hyper.omnidir.json'
+    """
+    p = Path(render_path)
+    return p.with_name(p.stem + ".omnidir.json")
+
+
+def write_render_sidecar(scene, render_path, sensor_index=0):
+    """Write the unified (cv2.omnidir) model of a loaded Mitsuba scene's rig
+    next to its render (:func:`sidecar_path`), atomically.
+
+    Returns the sidecar's path, or ``None`` (nothing written) when the scene is
+    not a central catadioptric rig (:class:`raycga.scene.SceneError`, e.g. a
+    non-central rig or a plain camera).
+    """
+    from raycga import scene as S
+    from raycga.catadioptric import ParaCatadioptricCamera
+
+    try:
+        cam = S.camera(scene, sensor_index)
+    except S.SceneError:
+        return None
+    if isinstance(cam, ParaCatadioptricCamera):
+        cam = UnifiedCamera.from_para(cam)
+    out = sidecar_path(render_path)
+    cam.write_sidecar(out)
+    return out
