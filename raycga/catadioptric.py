@@ -217,8 +217,30 @@ class LineImage:
 # Camera
 # ----------------------------------------------------------------------------
 
+class MirrorFrame:
+    """World <-> mirror-local maps of a camera model with ``to_local`` (world ->
+    local, rigid + uniform scale) and ``to_world`` (its inverse) attributes;
+    shared by every camera model (:class:`ParaCatadioptricCamera`,
+    :class:`raycga.omnidir.UnifiedCamera`, :class:`raycga.reference.TracedRig`)."""
+
+    def world_to_local(self, pts):
+        """Apply ``to_local`` to points, shape (..., 3)."""
+        pts = np.asarray(pts, dtype=np.float64)
+        return pts @ self.to_local[:3, :3].T + self.to_local[:3, 3]
+
+    def local_to_world(self, pts):
+        """Apply ``to_world`` to points, shape (..., 3)."""
+        pts = np.asarray(pts, dtype=np.float64)
+        return pts @ self.to_world[:3, :3].T + self.to_world[:3, 3]
+
+    def local_dir_to_world(self, d):
+        """Rotate local directions to world and normalise."""
+        d = np.asarray(d, dtype=np.float64) @ self.to_world[:3, :3].T
+        return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
 @dataclass
-class ParaCatadioptricCamera:
+class ParaCatadioptricCamera(MirrorFrame):
     """Orthographic camera looking at a paraboloid mirror (para-catadioptric).
 
     Parameters
@@ -317,21 +339,6 @@ class ParaCatadioptricCamera:
     def scale_px(self):
         """Pixels per local plane unit (uniform scale of ``A``)."""
         return self._scale
-
-    def world_to_local(self, pts):
-        """Apply ``to_local`` to points, shape (..., 3)."""
-        pts = np.asarray(pts, dtype=np.float64)
-        return pts @ self.to_local[:3, :3].T + self.to_local[:3, 3]
-
-    def local_to_world(self, pts):
-        """Apply ``to_world`` to points, shape (..., 3)."""
-        pts = np.asarray(pts, dtype=np.float64)
-        return pts @ self.to_world[:3, :3].T + self.to_world[:3, 3]
-
-    def local_dir_to_world(self, d):
-        """Rotate local directions to world and normalise."""
-        d = np.asarray(d, dtype=np.float64) @ self.to_world[:3, :3].T
-        return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
     def local_to_pixel(self, xy):
         """Local plane ``(x, y)`` -> continuous pixel ``(u, v)``."""

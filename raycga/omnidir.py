@@ -143,6 +143,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .catadioptric import MirrorFrame
+
 __all__ = [
     "UnifiedCamera",
     "ConicLineImage",
@@ -373,7 +375,7 @@ class ConicLineImage:
 # ----------------------------------------------------------------------------
 
 @dataclass
-class UnifiedCamera:
+class UnifiedCamera(MirrorFrame):
     """Central catadioptric camera in the unified (sphere) model, cv2.omnidir style.
 
     Parameters
@@ -724,21 +726,6 @@ class UnifiedCamera:
         return self.principal_point
 
     # ------------------------------------------------------------------ frames
-    def world_to_local(self, pts):
-        """Apply ``to_local`` to points, shape (..., 3)."""
-        pts = np.asarray(pts, dtype=np.float64)
-        return pts @ self.to_local[:3, :3].T + self.to_local[:3, 3]
-
-    def local_to_world(self, pts):
-        """Apply ``to_world`` to points, shape (..., 3)."""
-        pts = np.asarray(pts, dtype=np.float64)
-        return pts @ self.to_world[:3, :3].T + self.to_world[:3, 3]
-
-    def local_dir_to_world(self, d):
-        """Rotate local directions to world and normalise."""
-        d = np.asarray(d, dtype=np.float64) @ self.to_world[:3, :3].T
-        return d / np.linalg.norm(d, axis=-1, keepdims=True)
-
     def pixel_centers(self):
         """Pixel centres, shape (H, W, 2), as ``(col + 0.5, row + 0.5)``."""
         W, H = self.resolution

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from raycga.catadioptric import ParaCatadioptricCamera, stereo_to_direction
+from raycga.catadioptric import MirrorFrame, ParaCatadioptricCamera, stereo_to_direction
 
 __all__ = ["Cylinder", "render_reference", "ray_cylinder_radiance", "TracedRig"]
 
@@ -269,7 +269,7 @@ def _local_rays(camera, px):
 # a camera + conic mirror traced in numpy (independent of the unified model)
 # ----------------------------------------------------------------------------
 
-class TracedRig:
+class TracedRig(MirrorFrame):
     """A pinhole or orthographic camera and a conic mirror, ray traced in numpy.
 
     The mirror is the sheet around the focus ``F1`` (local origin) of the
@@ -357,16 +357,6 @@ class TracedRig:
         # camera frame -> local (columns: camera axes in local coordinates)
         self._C = (np.diag([1.0, float(self.look), float(self.look)]) if R_cam is None
                    else np.asarray(R_cam, dtype=np.float64).T)
-
-    def world_to_local(self, pts):
-        """Apply ``to_local`` to points, shape (..., 3)."""
-        pts = np.asarray(pts, dtype=np.float64)
-        return pts @ self.to_local[:3, :3].T + self.to_local[:3, 3]
-
-    def local_to_world(self, pts):
-        """Apply ``to_world`` to points, shape (..., 3)."""
-        pts = np.asarray(pts, dtype=np.float64)
-        return pts @ self.to_world[:3, :3].T + self.to_world[:3, 3]
 
     def camera_rays(self, px):
         """Camera rays (local origin, unit direction) of continuous pixels."""

@@ -17,21 +17,10 @@ import mitsuba as mi
 from raycga import cga
 from raycga.catadioptric import ParaCatadioptricCamera
 
+from sensor_helpers import random_rigid  # noqa: E402
+
 # local (x, y, z) -> paper (e1, e2, e3) = (z, x, y)
 P = np.array([[0, 0, 1, 0], [1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 1]], dtype=float)
-
-
-def random_rigid(rng):
-    q = rng.normal(size=4)
-    q /= np.linalg.norm(q)
-    w, x, y, z = q
-    R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-    M = np.eye(4)
-    M[:3, :3] = R
-    M[:3, 3] = rng.uniform(-3, 3, 3)
-    return M
 
 
 def cases(seed, n_transforms=6, n_rays=400):

@@ -27,46 +27,9 @@ VARIANTS = [v for v in ("scalar_rgb", "llvm_ad_rgb") if v in mi.variants()]
 SCENES = Path(__file__).resolve().parent.parent / "scenes"
 
 
-@pytest.fixture(params=VARIANTS)
-def variant(request):
-    if request.param.startswith("llvm") and not dr.has_backend(dr.JitBackend.LLVM):
-        pytest.fail("Dr.Jit's LLVM backend could not be initialised")
-    mi.set_variant(request.param)
-    return request.param
-
-
 # ---------------------------------------------------------------- helpers
 
-def random_to_world(rng, scale):
-    q = rng.normal(size=4)
-    q /= np.linalg.norm(q)
-    w, x, y, z = q
-    R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                  [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                  [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-    M = np.eye(4)
-    M[:3, :3] = scale * R
-    M[:3, 3] = rng.uniform(-3, 3, 3) * scale
-    return M
-
-
-def load(to_world=None, W=64, H=48, **kw):
-    d = {"type": "catadioptric", "film": {"type": "hdrfilm", "width": W, "height": H}, **kw}
-    if to_world is not None:
-        d["to_world"] = mi.ScalarTransform4f(np.asarray(to_world).tolist())
-    return mi.load_dict(d)
-
-
-def sample(cam, s):
-    if dr.size_v(mi.Float) == 1:   # scalar variant: one ray at a time
-        out = [cam.sample_ray(0.0, 0.5, mi.Point2f(*p), mi.Point2f(0.5, 0.5)) for p in s]
-        o = np.array([np.array(r.o) for r, _ in out], dtype=np.float64)
-        d = np.array([np.array(r.d) for r, _ in out], dtype=np.float64)
-        w = np.array([np.array(wt)[0] for _, wt in out], dtype=np.float64)
-        return o, d, w
-    ray, wt = cam.sample_ray(0.0, 0.5, mi.Point2f(s.T.astype(np.float32)), mi.Point2f(0.5, 0.5))
-    return (np.array(ray.o, dtype=np.float64).T, np.array(ray.d, dtype=np.float64).T,
-            np.array(wt, dtype=np.float64)[0])
+from sensor_helpers import load_sensor as load, random_to_world, sample_rays as sample  # noqa: E402
 
 
 def to_local(M, o, d):
