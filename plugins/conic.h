@@ -43,14 +43,17 @@
  *
  *     D = k d - alpha d_z o,        M = o x d,
  *
- * finite for every ray: no division by k (k = 0 on the directrix plane) and no
- * vanishing leading coefficient for rays parallel to the axis (the failure of
- * the implicit-quadric quadratic at alpha = 1).  The meet with the unit sphere
- * Sigma (A' ^ B' = Sigma v C_alpha^-1(L)) is then the pair of points
+ * finite for every ray: no division by k (k = 0 on the directrix plane).  The
+ * meet with the unit sphere Sigma (A' ^ B' = Sigma v C_alpha^-1(L)) is the pair
+ * of points
  *
- *     y_pm = (D x M)/|D|^2  pm  sqrt(1 - |M|^2/|D|^2) D/|D|,
+ *     y_pm = (D x M)/|D|^2  pm  sqrt(1 - |M|^2/|D|^2) D/|D|        (sphere_meets)
  *
- * and A = c_alpha(A'), B = c_alpha(B') are the hits on the conic.
+ * and A = c_alpha(A'), B = c_alpha(B') are the hits on the conic.  The ray's
+ * own parameter t of A and B follows without mapping back at all: c_alpha^-1
+ * moves the points of the line, not their homogeneous parameter, so the meet
+ * taken along the homogeneous line X(t) = (o + t d, k + t alpha d_z) gives t
+ * directly (intersect_conic, which the shapes and the sensor use).
  *
  * Tangent planes and reflection (section 4.3).  The tangent plane of the unit
  * sphere at y, {x : x . y = 1}, is mapped by C_alpha to the plane
@@ -79,7 +82,7 @@ template <typename Value> struct ConicPatch {
 template <typename Value, typename Vector3> struct ConicHit {
     dr::mask_t<Value> valid;
     Value t;          ///< ray parameter of the hit (same in unit and world space)
-    Value root;       ///< +1 or -1: which of the two sphere points was hit
+    Value root;       ///< +1 or -1: which of the two roots (q/A, C/q) was hit
     Vector3 y;        ///< the hit's preimage on the unit sphere
 };
 
@@ -129,46 +132,69 @@ sphere_meets(const Vector3 &o, const Vector3 &d, const Value &alpha) {
 
 /**
  * First hit of the ray o + t d, t in (0, maxt], with the conic patch, in unit
- * space (section 4.2).  Both sphere points are mapped back and the nearest
- * valid one is taken: the projective map does not keep the order along the ray.
+ * space (section 4.2): the meet of C_alpha^-1(ray) with the unit sphere, taken
+ * along the homogeneous line
+ *
+ *     X(t) = (o + t d, k + t alpha d_z),   k = 1 + alpha o_z,
+ *
+ * whose parameter t is the ray's own (see the file comment).  x . x = w^2 on it
+ * is A t^2 + 2 B t + C = 0 with, written without cancellation,
+ *
+ *     A = d_x^2 + d_y^2 + (1 - alpha)(1 + alpha) d_z^2,
+ *     B = o_x d_x + o_y d_y + d_z ((1 - alpha)(1 + alpha) o_z - alpha),
+ *     C = o_x^2 + o_y^2 + ((1 - alpha) o_z - 1)((1 + alpha) o_z + 1).
+ *
+ * o is first moved along the ray to its closest approach to the focus (t0),
+ * so that a far ray's B^2 and A C are of the mirror's size and their
+ * difference keeps its digits.  The roots are taken in the stable form
+ * q = -(B + sign(B) sqrt(B^2 - A C)), t = q / A and C / q: for a ray parallel
+ * to the paraboloid's axis A = 0 exactly -- its line meets the sphere at the
+ * north pole, the paraboloid's point at infinity -- so q / A is infinite and
+ * C / q = -C / 2B is the hit, the case an implicit-quadric solver that divides
+ * by A loses.  A hit's sphere point is y = c_alpha^-1(p) = p / (1 + alpha p_z),
+ * and on the focus's sheet 1 + alpha p_z = |p| > 0, so the patch bound
+ * cos(theta) = y_z in [cos_min, cos_max] needs no division:
+ * cos_min (1 + alpha p_z) <= p_z <= cos_max (1 + alpha p_z).  The nearer
+ * valid root is taken (the projective map does not keep the order along the
+ * ray).  Returns the small intersection record (valid, t, root, y).
  */
 template <typename Value, typename Vector3>
-ConicHit<Value, Vector3> intersect_conic(const Vector3 &o, const Vector3 &d,
+ConicHit<Value, Vector3> intersect_conic(const Vector3 &o_ray, const Vector3 &d,
                                          const ConicPatch<Value> &patch,
                                          const Value &maxt,
                                          dr::mask_t<Value> active) {
     using Mask = dr::mask_t<Value>;
-    auto [exists, y_p, y_m] = sphere_meets(o, d, patch.alpha);
-    active &= exists;
+    const Value &a = patch.alpha;
+    Value t0 = -dr::dot(o_ray, d) * dr::rcp(dr::squared_norm(d));
+    Vector3 o = dr::fmadd(d, t0, o_ray);
+    Value one_m = Value(1) - a, one_p = Value(1) + a, e = one_m * one_p;   // 1 - alpha^2
+    Value A = dr::fmadd(d.x(), d.x(), dr::fmadd(d.y(), d.y(), e * dr::square(d.z()))),
+          B = dr::fmadd(o.x(), d.x(), dr::fmadd(o.y(), d.y(), d.z() * dr::fmsub(e, o.z(), a))),
+          C = dr::fmadd(o.x(), o.x(), dr::fmadd(o.y(), o.y(),
+                        dr::fmsub(one_m, o.z(), Value(1)) * dr::fmadd(one_p, o.z(), Value(1))));
+    Value disc = dr::fmsub(B, B, A * C);
+    active &= disc >= Value(0);
+    Value q = -(B + dr::copysign(dr::sqrt(dr::maximum(disc, Value(0))), B));
+    Value t_1 = q / A, t_2 = C / q;            // relative to t0
 
-    auto accept = [&](const Vector3 &y, Value &t) {
-        // The patch bound, a cone about the axis, is the same in unit-sphere
-        // space (directions are kept); 1 - alpha y_z > 0 keeps the sheet that
-        // surrounds the focus (only the hyperbola has another one).
-        Mask in_patch = (y.z() >= patch.cos_min) && (y.z() <= patch.cos_max) &&
-                        (dr::fnmadd(patch.alpha, y.z(), Value(1)) > Value(0));
-        t = ray_param(o, d, sphere_to_conic(y, patch.alpha));
-        return in_patch && (t > Value(0)) && (t <= maxt) && dr::isfinite(t);
+    auto accept = [&](const Value &t) {
+        Value pz = dr::fmadd(t, d.z(), o.z()), w = dr::fmadd(a, pz, Value(1));
+        return (w > Value(0)) && (pz >= patch.cos_min * w) && (pz <= patch.cos_max * w) &&
+               (dr::abs(t) < dr::Infinity<Value>) &&           // NaN and +-inf fail here
+               (t + t0 > Value(0)) && (t + t0 <= maxt);
     };
-    Value t_p, t_m;
-    Mask ok_p = active && accept(y_p, t_p),
-         ok_m = active && accept(y_m, t_m);
-    Mask take_m = ok_m && (!ok_p || (t_m < t_p));
+    Mask ok_1 = active && accept(t_1),
+         ok_2 = active && accept(t_2);
+    Mask take_2 = ok_2 && (!ok_1 || (t_2 < t_1));
 
     ConicHit<Value, Vector3> hit;
-    hit.valid = ok_p || ok_m;
-    hit.t     = dr::select(hit.valid, dr::select(take_m, t_m, t_p), dr::Infinity<Value>);
-    hit.root  = dr::select(take_m, Value(-1), Value(1));
-    hit.y     = dr::select(take_m, y_m, y_p);
+    hit.valid = ok_1 || ok_2;
+    Value t_rel = dr::select(take_2, t_2, t_1);
+    hit.t     = dr::select(hit.valid, t_rel + t0, dr::Infinity<Value>);
+    hit.root  = dr::select(take_2, Value(-1), Value(1));
+    Vector3 p = dr::fmadd(d, dr::select(hit.valid, t_rel, Value(0)), o);
+    hit.y     = p * dr::rcp(dr::fmadd(a, p.z(), Value(1)));   // c_alpha^-1(p)
     return hit;
-}
-
-/// The sphere point of a known root (used to rebuild a hit found earlier).
-template <typename Value, typename Vector3>
-Vector3 sphere_point(const Vector3 &o, const Vector3 &d, const Value &alpha, const Value &root) {
-    auto [exists, y_p, y_m] = sphere_meets(o, d, alpha);
-    (void) exists;
-    return dr::select(root < Value(0), y_m, y_p);
 }
 
 /**
@@ -198,10 +224,9 @@ std::pair<Value, Vector3> conic_implicit(const Vector3 &p, const Value &alpha) {
 }
 
 /**
- * One Newton step on g(o + t d) = 0 from a hit t of intersect_conic: t's
- * error after c_alpha (which maps the unit roundoff of the sphere point to
- * about (1 - alpha y_z)^-1 ulps of the hit) becomes a few ulps of the hit's
- * distance, divided by the incidence cosine.  Steps that are not small
+ * One Newton step on g(o + t d) = 0 from a hit t of intersect_conic (the
+ * sensor polishes its float64 hits with it; t's error becomes a few ulps of
+ * the hit's distance, divided by the incidence cosine).  Steps that are not small
  * (grazing rays, where g' ~ 0), not finite, or that would leave (0, maxt]
  * are not taken.
  */

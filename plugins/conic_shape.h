@@ -23,15 +23,13 @@
  * surface is r(theta) = l / (1 - alpha cos theta) about the focus, i.e.
  * |p| = l + alpha p_z, and the patch is theta_min <= theta <= theta_max.
  *
- * Numerics.  The hit (which of the two meets, whether it is in the patch and
- * on the focus's sheet) comes from the conic transform, exact for every ray
- * (conic.h: intersect_conic).  Far from the focus (r >> l: near the
- * hyperboloid's asymptotes, at a long spheroid's far vertex, a paraboloid's
- * wide rim) c_alpha amplifies the sphere point's rounding by ~r/l, so t is
- * polished by one Newton step on the implicit quadric (refine_conic_hit), and
- * si.p is the ray's point moved onto the surface along the normal
- * (project_to_conic); its direction from the focus is the sphere point that
- * the normal, uv and derivatives are computed from.
+ * Numerics.  The hit (t, which of the two meets, whether it is in the patch
+ * and on the focus's sheet) comes from the meet of C_alpha^-1(ray) with the
+ * unit sphere, taken along the ray's own parameter (conic.h:
+ * intersect_conic), exact for axial rays and accurate for far ones; si.p is
+ * the ray's point moved onto the surface along the normal (project_to_conic);
+ * its direction from the focus is the sphere point that the normal, uv and
+ * derivatives are computed from.
  */
 #pragma once
 
@@ -137,12 +135,8 @@ public:
         Value maxt(ray.maxt);
         auto hit = raycga::intersect_conic(o, d, patch<Value>(), maxt,
                                            dr::mask_t<Value>(active));
-        // the conic transform finds the hit; the implicit quadric polishes t
-        // (never its validity: ray_test below skips it)
-        Value t_hit = raycga::refine_conic_hit(o, d, Value(m_mirror.alpha),
-                                               dr::select(hit.valid, hit.t, Value(0)), maxt);
         dr::mask_t<FloatP> valid(hit.valid);
-        FloatP t = dr::select(valid, FloatP(t_hit), dr::Infinity<FloatP>);
+        FloatP t = dr::select(valid, FloatP(hit.t), dr::Infinity<FloatP>);
         // prim_uv.x: which of the two sphere points was hit (+1 / -1; informative)
         return { valid, t, Point<FloatP, 2>(FloatP(hit.root), FloatP(0)),
                  ((uint32_t) -1), 0 };
