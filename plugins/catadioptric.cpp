@@ -278,7 +278,7 @@ public:
         ray.maxt = dr::Infinity<Float>;
 
         if (!m_perspective && m_mirror.alpha == 1.0) {
-            // The para-catadioptric camera, in the variant's precision (unchanged).
+            // The para-catadioptric camera, in the variant's precision.
             // Film position -> point of the orthographic image plane, in unit space
             Point2f px = dr::fmadd(position_sample, crop_size, crop_offset) / film_size;
             ScalarFloat w = (ScalarFloat) (m_width / m_mirror.ell),
