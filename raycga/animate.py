@@ -6,6 +6,8 @@ is the ``catadioptric`` rig, interpolates the key poses with one of
 ``to_world``, renders, and writes::
 
     OUT/frame_0000.exr, OUT/frame_0000.png, ...   the frames (EXR data, PNG preview)
+    OUT/frame_0000.omnidir.json, ...              each frame's unified camera model
+                                                  (cv2.omnidir, raycga.omnidir)
     OUT/groundtruth.txt                           the pose of every frame (TUM format)
     OUT/camera.json                               the rig's camera model + conventions
 
@@ -85,7 +87,7 @@ DEMO_KEYS = {
     ],
 }
 
-_FRAME_RE = re.compile(r"^frame_(\d{4,})\.(exr|png)$")
+_FRAME_RE = re.compile(r"^frame_(\d{4,})\.(exr|png|omnidir\.json)$")
 
 
 # ------------------------------------------------------------------ key poses
@@ -330,6 +332,7 @@ def render_trajectory(scene_path, out, keys=None, times=None, scheme=None, frame
         The camera model written to ``camera.json`` (with the frame list).
     """
     from . import render as R
+    from .omnidir import write_render_sidecar
 
     file_times = file_scheme = None
     if keys is None:
@@ -366,6 +369,7 @@ def render_trajectory(scene_path, out, keys=None, times=None, scheme=None, frame
             name = f"frame_{k:04d}"
             R.write_exr(img, tmp / f"{name}.exr")
             R.write_png(img, tmp / f"{name}.png")
+            write_render_sidecar(scene, tmp / f"{name}.exr")   # this frame's cv2.omnidir model
             names.append(name)
             if progress:
                 sys.stderr.write(f"\r  animate: frame {k + 1}/{len(M)} (t = {ft[k]:.4g})")

@@ -57,7 +57,7 @@ def sequence(tmp_path_factory):
 
 def test_sequence_files_and_ground_truth_format(sequence):
     names = sorted(p.name for p in sequence.iterdir())
-    frames = [f"frame_{k:04d}.{e}" for k in range(FRAMES) for e in ("exr", "png")]
+    frames = [f"frame_{k:04d}.{e}" for k in range(FRAMES) for e in ("exr", "png", "omnidir.json")]
     assert names == sorted(["camera.json", "groundtruth.txt"] + frames)
     t, c_, q = read_tum(sequence / "groundtruth.txt")
     np.testing.assert_allclose(t, np.linspace(0.0, 1.5, FRAMES), atol=1e-9)
@@ -248,8 +248,9 @@ def test_rerun_replaces_a_longer_earlier_sequence(tmp_path):
     (out / "notes.txt").write_text("mine")
     assert main(["animate", *common, "--frames", "2"]) == 0
     assert sorted(p.name for p in out.iterdir()) == [
-        "camera.json", "frame_0000.exr", "frame_0000.png", "frame_0001.exr", "frame_0001.png",
-        "groundtruth.txt", "notes.txt"]
+        "camera.json", "frame_0000.exr", "frame_0000.omnidir.json", "frame_0000.png",
+        "frame_0001.exr", "frame_0001.omnidir.json", "frame_0001.png", "groundtruth.txt",
+        "notes.txt"]
     assert len(read_tum(out / "groundtruth.txt")[0]) == 2
 
 
@@ -263,3 +264,32 @@ def test_perspective_rig_is_refused_with_a_clear_message(tmp_path):
                        capture_output=True, text=True)
     assert r.returncode == 2, r.stdout + r.stderr
     assert "perspective" in r.stderr and not out.exists()
+
+
+def test_frame_sidecars_agree_with_the_tum_poses(sequence):
+    """Each frame's cv2.omnidir sidecar projects a world point where the frame's TUM
+    pose and camera.json's para-catadioptric model put it."""
+    from raycga.catadioptric import ParaCatadioptricCamera
+    from raycga.omnidir import opencv_project
+
+    cam = json.loads((sequence / "camera.json").read_text())
+    t, tx, q = read_tum(sequence / "groundtruth.txt")
+    rng = np.random.default_rng(4)
+    for k in range(FRAMES):
+        side = json.loads((sequence / f"frame_{k:04d}.omnidir.json").read_text())
+        M = np.eye(4)
+        M[:3, :3] = qmat(q[k]) * cam["rig_scale"]
+        M[:3, 3] = tx[k]
+        pc = ParaCatadioptricCamera(ell=cam["semi_latus_rectum"], theta_min=cam["theta_min_deg"],
+                                    theta_max=cam["theta_max_deg"], to_local=np.linalg.inv(M),
+                                    A=np.array(cam["pixel_from_plane"]),
+                                    resolution=cam["resolution"])
+        # world points seen by the mirror: local directions below the horizon, 3-8 units away
+        d = rng.normal(size=(50, 3))
+        d[:, 2] = -np.abs(d[:, 2])
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        p_loc = d * rng.uniform(3, 8, (50, 1))
+        p_w = p_loc @ M[:3, :3].T + M[:3, 3]
+        px, vis = pc.project(p_w)
+        cv = opencv_project(p_w[vis], side) + 0.5       # OpenCV: pixel centres at integers
+        np.testing.assert_allclose(cv, px[vis], atol=2e-3)
