@@ -256,9 +256,7 @@ def camera_model(sensor) -> dict:
                          "rig (raycga animate moves the catadioptric sensor)")
     p = mi.traverse(sensor)
     if "width" not in p:
-        raise ValueError("raycga animate moves the para-catadioptric rig (the 'catadioptric' "
-                         "sensor with its orthographic camera); this sensor has a perspective "
-                         "camera, whose camera model animate does not write yet")
+        return _perspective_camera_model(sensor, p)
     film = sensor.film()
     W, H = (int(v) for v in film.size())
     alpha = float(p["eccentricity"])
@@ -290,6 +288,43 @@ def camera_model(sensor) -> dict:
                        "(x, y) = semi_latus_rectum * (d_x, d_y) / (1 - d_z), "
                        "(u, v) = pixel_from_plane @ (x, y, 1); seen where the angle of d from "
                        "+z is in [theta_min_deg, theta_max_deg]"),
+        "pose_file": "groundtruth.txt",
+        "pose_convention": ("TUM RGB-D 'timestamp tx ty tz qx qy qz qw': world-from-camera, "
+                            "p_world = R(q) p_cam + t (times the scale), Hamilton unit "
+                            "quaternion with the scalar last, world units of the scene"),
+    }
+
+
+def _perspective_camera_model(sensor, p) -> dict:
+    """camera.json of a rig with a perspective camera (hyper-catadioptric, ellipsoidal,
+    or non-central): the rig's parameters and conventions; the projection of every
+    frame is its ``frame_NNNN.omnidir.json`` (central rigs only)."""
+    W, H = (int(v) for v in sensor.film().size())
+    alpha = float(p["eccentricity"])
+    base = np.array(p["to_world"].matrix, dtype=np.float64).reshape(4, 4)
+    s_rig = float(np.cbrt(np.linalg.det(base[:3, :3])))
+    kind = ("hyper-catadioptric" if alpha > 1.0 else "ellipsoidal" if alpha > 0.0
+            else "spherical (non-central)")
+    return {
+        "format": "raycga-catadioptric-rig/1",
+        "model": kind,
+        "eccentricity": alpha,
+        "semi_latus_rectum": float(p["semi_latus_rectum"]),
+        "rig_scale": s_rig,
+        "semi_latus_rectum_world": float(p["semi_latus_rectum"]) * s_rig,
+        "theta_min_deg": float(p["theta_min"]),
+        "theta_max_deg": float(p["theta_max"]),
+        "fov_deg": float(p["fov"]),
+        "camera_position_local": [float(v) for v in np.array(p["camera_position"]).ravel()],
+        "resolution": [W, H],
+        "camera_frame": ("the mirror frame: origin at the mirror focus (the single effective "
+                         "viewpoint of a central rig), +z the mirror axis; the pinhole sits at "
+                         "camera_position_local and looks along the axis towards the focus"),
+        "pixel_convention": ("continuous (u, v) = (column, row); the top-left corner of pixel "
+                             "(0, 0) is (0, 0), pixel centres are at i + 0.5"),
+        "projection": ("frame_NNNN.omnidir.json: the unified camera model of each frame in "
+                       "the convention of cv2.omnidir.projectPoints (K, xi, D, rvec, tvec; "
+                       "OpenCV pixel centres at integers); absent for a non-central rig"),
         "pose_file": "groundtruth.txt",
         "pose_convention": ("TUM RGB-D 'timestamp tx ty tz qx qy qz qw': world-from-camera, "
                             "p_world = R(q) p_cam + t (times the scale), Hamilton unit "

@@ -254,16 +254,36 @@ def test_rerun_replaces_a_longer_earlier_sequence(tmp_path):
     assert len(read_tum(out / "groundtruth.txt")[0]) == 2
 
 
-def test_perspective_rig_is_refused_with_a_clear_message(tmp_path):
-    import subprocess
-    import sys
-    scene = Path(__file__).resolve().parent.parent / "scenes" / "hyper_lines_exact.xml"
+def test_hyper_catadioptric_rig_sequence(tmp_path):
+    """A perspective rig moves too: every frame's sidecar projects world points where
+    the unified model of the frame's TUM pose puts them."""
+    from raycga.omnidir import UnifiedCamera, opencv_project
+
     out = tmp_path / "seq"
-    r = subprocess.run([sys.executable, "-m", "raycga", "animate", str(scene), "-o", str(out),
-                        "--frames", "2", "--spp", "1", "--resolution", "32x32", "--quiet"],
-                       capture_output=True, text=True)
-    assert r.returncode == 2, r.stdout + r.stderr
-    assert "perspective" in r.stderr and not out.exists()
+    r = subprocess.run([sys.executable, "-m", "raycga", "animate",
+                        str(SCENES / "hyper_lines_exact.xml"), "-o", str(out), "--frames", "3",
+                        "--spp", "1", "--resolution", "32x32", "--variant", "scalar_rgb",
+                        "--quiet"], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    cam = json.loads((out / "camera.json").read_text())
+    assert cam["model"] == "hyper-catadioptric" and "omnidir" in cam["projection"]
+    t, tx, q = read_tum(out / "groundtruth.txt")
+    rng = np.random.default_rng(5)
+    for k in range(3):
+        side = json.loads((out / f"frame_{k:04d}.omnidir.json").read_text())
+        M = np.eye(4)
+        M[:3, :3] = qmat(q[k]) * cam["rig_scale"]
+        M[:3, 3] = tx[k]
+        uc = UnifiedCamera.hyperbolic(cam["eccentricity"], cam["semi_latus_rectum"], (32, 32),
+                                      fov=cam["fov_deg"], theta_min=cam["theta_min_deg"],
+                                      theta_max=cam["theta_max_deg"], to_world=M)
+        d = rng.normal(size=(50, 3))
+        d[:, 2] = -np.abs(d[:, 2])
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        p_w = (d * rng.uniform(3, 8, (50, 1))) @ M[:3, :3].T + M[:3, 3]
+        px, vis = uc.project(p_w)
+        assert vis.sum() > 10
+        np.testing.assert_allclose(opencv_project(p_w[vis], side) + 0.5, px[vis], atol=2e-3)
 
 
 def test_frame_sidecars_agree_with_the_tum_poses(sequence):
