@@ -320,7 +320,7 @@ public:
         d = dr::normalize(d);
 
         Double alpha(m_mirror.alpha);
-        raycga::ConicPatch<Double> patch = patch_bounds<Double>();
+        raycga::ConicPatch<Double> patch = m_mirror.patch<Double>();
         DMask act = DMask(dr::detach<false>(active));
         Double inf(dr::Infinity<double>);
         auto hit = raycga::intersect_conic(o, d, patch, inf, act);
@@ -380,15 +380,6 @@ public:
 private:
     static Float to_float(const Double &x) { return Float(dr::float32_array_t<Double>(x)); }
 
-    /// The patch's cosine bounds; a bound at a vertex (theta_min = 0,
-    /// theta_max = 180) is no bound, so that rounding of the sphere point's
-    /// y_z just past +-1 cannot cut the hit at the vertex (the centre pixel of
-    /// the perspective rigs).
-    template <typename Value> raycga::ConicPatch<Value> patch_bounds() const {
-        double cmin = m_mirror.theta_max >= M_PI ? -2.0 : m_mirror.cos_min(),
-               cmax = m_mirror.theta_min <= 0.0 ? 2.0 : m_mirror.cos_max();
-        return { Value(m_mirror.alpha), Value(cmin), Value(cmax) };
-    }
 
     /**
      * Whether the ray p + t r, p on the conic with sphere point y, meets the
@@ -520,7 +511,7 @@ private:
 
         // Some part of the mirror must be seen, from the camera's side, in the image.
         using D3 = dr::Array<double, 3>;
-        raycga::ConicPatch<double> patch = patch_bounds<double>();
+        raycga::ConicPatch<double> patch = m_mirror.patch<double>();
         D3 o(m_cam_unit[0], m_cam_unit[1], m_cam_unit[2]);
         bool seen = false;
         const int nt = 64, np = 32;

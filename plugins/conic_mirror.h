@@ -71,6 +71,15 @@ struct ConicMirror {
     double cos_min() const { return std::cos(theta_max); }
     double cos_max() const { return std::cos(theta_min); }
 
+    /// The patch's cosine bounds for intersect_conic, computed once by read():
+    /// a bound at a vertex (theta_min = 0 on the spheroid, theta_max = 180) is
+    /// no bound, so that rounding of the sphere point's y_z just past +-1 cannot
+    /// cut a hit at the vertex.
+    double patch_cos[2] = { -2.0, 2.0 };
+    template <typename Value> ConicPatch<Value> patch() const {
+        return { Value(alpha), Value(patch_cos[0]), Value(patch_cos[1]) };
+    }
+
     /// Polar angle below which the conic has no point of the focus's sheet:
     /// the half-angle acos(1/alpha) of the asymptotic cone for alpha >= 1 (the
     /// paraboloid's limit, 0, is its point at infinity), none for alpha < 1.
@@ -154,6 +163,8 @@ struct ConicMirror {
         param_ell = (float) ell;
         param_theta_min = (float) tmin;
         param_theta_max = (float) tmax;
+        patch_cos[0] = theta_max >= M_PI ? -2.0 : cos_min();
+        patch_cos[1] = theta_min <= 0.0 ? 2.0 : cos_max();
     }
 
     /// Sets the transforms from a to_world matrix (rigid motion and uniform scale).

@@ -113,14 +113,6 @@ public:
                                       dr::float32_array_t<FloatP>,
                                       dr::float64_array_t<FloatP>>;
 
-    /// The patch's cosine bounds; a bound at a vertex (theta_min = 0 on the
-    /// spheroid, theta_max = 180) is no bound, so that rounding of the sphere
-    /// point's y_z just past +-1 cannot cut a hit at the vertex.
-    template <typename Value> raycga::ConicPatch<Value> patch() const {
-        double cmin = m_mirror.theta_max >= M_PI ? -2.0 : m_mirror.cos_min(),
-               cmax = m_mirror.theta_min <= 0.0 ? 2.0 : m_mirror.cos_max();
-        return { Value(m_mirror.alpha), Value(cmin), Value(cmax) };
-    }
 
     template <typename FloatP, typename Ray3fP>
     std::tuple<dr::mask_t<FloatP>, FloatP, Point<FloatP, 2>,
@@ -133,7 +125,7 @@ public:
         Value3 o = m_mirror.world_to_unit.point(Value3(ray.o)),
                d = m_mirror.world_to_unit.vector(Value3(ray.d));
         Value maxt(ray.maxt);
-        auto hit = raycga::intersect_conic(o, d, patch<Value>(), maxt,
+        auto hit = raycga::intersect_conic(o, d, m_mirror.template patch<Value>(), maxt,
                                            dr::mask_t<Value>(active));
         dr::mask_t<FloatP> valid(hit.valid);
         FloatP t = dr::select(valid, FloatP(hit.t), dr::Infinity<FloatP>);
@@ -146,13 +138,7 @@ public:
     dr::mask_t<FloatP> ray_test_impl(const Ray3fP &ray, ScalarIndex prim_index,
                                      dr::mask_t<FloatP> active) const {
         MI_MASK_ARGUMENT(active);
-        using Value = ValueT<FloatP>;
-        using Value3 = Vector<Value, 3>;
-        Value3 o = m_mirror.world_to_unit.point(Value3(ray.o)),
-               d = m_mirror.world_to_unit.vector(Value3(ray.d));
-        auto hit = raycga::intersect_conic(o, d, patch<Value>(), Value(ray.maxt),
-                                           dr::mask_t<Value>(active));
-        return dr::mask_t<FloatP>(hit.valid);
+        return std::get<0>(ray_intersect_preliminary_impl<FloatP>(ray, prim_index, active));
     }
 
     MI_SHAPE_DEFINE_RAY_INTERSECT_METHODS()

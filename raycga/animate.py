@@ -367,7 +367,6 @@ def render_trajectory(scene_path, out, keys=None, times=None, scheme=None, frame
         The camera model written to ``camera.json`` (with the frame list).
     """
     from . import render as R
-    from .omnidir import write_render_sidecar
 
     file_times = file_scheme = None
     if keys is None:
@@ -402,9 +401,7 @@ def render_trajectory(scene_path, out, keys=None, times=None, scheme=None, frame
             _set_to_world(sp, to_world)
             img = R.render(scene, spp=spp, seed=seed + k, progress=False)
             name = f"frame_{k:04d}"
-            R.write_exr(img, tmp / f"{name}.exr")
-            R.write_png(img, tmp / f"{name}.png")
-            write_render_sidecar(scene, tmp / f"{name}.exr")   # this frame's cv2.omnidir model
+            R.write_render(scene, img, tmp / f"{name}.exr")   # with this frame's cv2.omnidir model
             names.append(name)
             if progress:
                 sys.stderr.write(f"\r  animate: frame {k + 1}/{len(M)} (t = {ft[k]:.4g})")

@@ -92,7 +92,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("scene", help="Mitsuba XML scene (a central catadioptric rig of emissive lines)")
     v.add_argument("--exr", help="validate this image instead of rendering the scene")
     v.add_argument("--json", help="write the table as JSON to this file")
-    v.add_argument("--save", help="also write the rendered image to this .exr")
+    v.add_argument("--save", help="also write the rendered image to this .exr (with its PNG "
+                                  "preview and the rig's .omnidir.json, as render does)")
     v.add_argument("--max-radius", type=_positive_float, default=None,
                    help="validate lines whose image circle has at most this radius, px (default "
                         "400; conics: the smallest radius of curvature, default no limit)")
@@ -154,23 +155,26 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def cmd_render(args) -> int:
+def _exr_output_and_scene(args):
+    """The command's ``--output`` (an .exr) and its scene, loaded in ``--variant``."""
     from . import render as R
 
     out = Path(args.output)
     if out.suffix.lower() != ".exr":
         raise UsageError(f"output must be an .exr file (got '{out}')")
     R.set_variant(args.variant)
-    scene = R.load_scene(args.scene, args.resolution, **_scene_params(args.params))
-    img = R.render(scene, spp=args.spp, progress=not args.quiet)
-    R.write_exr(img, out)
-    R.write_png(img, out.with_suffix(".png"))
-    print(f"wrote {out} and {out.with_suffix('.png')} ({img.shape[1]}x{img.shape[0]})")
-    from .omnidir import write_render_sidecar
+    return out, R.load_scene(args.scene, args.resolution, **_scene_params(args.params))
 
-    side = write_render_sidecar(scene, out)     # central catadioptric rigs only
-    if side is not None:
-        print(f"wrote {side} (the rig's unified camera model, cv2.omnidir convention)")
+
+def cmd_render(args) -> int:
+    from . import render as R
+
+    out, scene = _exr_output_and_scene(args)
+    img = R.render(scene, spp=args.spp, progress=not args.quiet)
+    paths = R.write_render(scene, img, out)
+    print(f"wrote {out} and {out.with_suffix('.png')} ({img.shape[1]}x{img.shape[0]})")
+    if len(paths) > 2:
+        print(f"wrote {paths[2]} (the rig's unified camera model, cv2.omnidir convention)")
     return EXIT_OK
 
 
@@ -203,7 +207,7 @@ def validate_scene(scene_path, *, exr=None, spp=None, resolution=None, variant="
     else:
         img = R.render(scene, spp=spp, progress=progress)
         if save:
-            R.write_exr(img, save)
+            R.write_render(scene, img, save)     # EXR, PNG preview, camera model
     tol = V.Tolerances(**{k: v for k, v in (tolerances or {}).items()})
     results = V.validate_line_images(img, cam, [(l.p0, l.p1, l.radius) for l in lines],
                                      max_radius_px=max_radius, tolerances=tol,
@@ -288,14 +292,9 @@ def cmd_animate(args) -> int:
 
 
 def cmd_groundtruth(args) -> int:
-    from . import render as R
     from .groundtruth import write_groundtruth
 
-    out = Path(args.output)
-    if out.suffix.lower() != ".exr":
-        raise UsageError(f"output must be an .exr file (got '{out}')")
-    R.set_variant(args.variant)
-    scene = R.load_scene(args.scene, args.resolution, **_scene_params(args.params))
+    out, scene = _exr_output_and_scene(args)
     gt = write_groundtruth(scene, out)
     print(f"wrote {out}: {gt['mask'].shape[1]}x{gt['mask'].shape[0]}, "
           f"{int(gt['mask'].sum())} mirror pixels")

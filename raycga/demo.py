@@ -64,7 +64,6 @@ def run_demo(out: Path, scenes=None, spp: int = 256, resolution=(1024, 1024),
              variant: str = "llvm_ad_rgb", runs=RUNS) -> int:
     from . import render as R
     from .cli import EXIT_FAILED, EXIT_OK, validate_scene
-    from .omnidir import write_render_sidecar
 
     scenes = Path(scenes) if scenes else default_scenes_dir()
     out = Path(out)
@@ -76,8 +75,6 @@ def run_demo(out: Path, scenes=None, spp: int = 256, resolution=(1024, 1024),
         print(f"\n== {name}: {fname} {params} at {resolution[0]}x{resolution[1]}, {spp} spp, {variant}")
         run = validate_scene(scenes / fname, spp=spp, resolution=resolution, variant=variant,
                              params=params, tolerances=tol, save=exr, **opts)
-        R.write_png(R.read_exr(exr), exr.with_suffix(".png"))
-        write_render_sidecar(R.load_scene(scenes / fname, resolution, **params), exr)
         print(run.table(title=name))
         ok &= run.passed
         d = run.to_dict(run=name, scene=str(scenes / fname), params=params, spp=spp,
