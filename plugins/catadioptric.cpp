@@ -286,8 +286,7 @@ public:
             Vector3f o((px.x() - .5f) * w, (px.y() - .5f) * h, (ScalarFloat) m_z_start),
                      d(0.f, 0.f, 1.f);
 
-            raycga::ConicPatch<Float> patch{ Float(m_mirror.alpha), Float(m_mirror.cos_min()),
-                                             Float(m_mirror.cos_max()) };
+            raycga::ConicPatch<Float> patch = m_mirror.patch<Float>();
             auto hit = raycga::intersect_conic(o, d, patch, Float(dr::Infinity<ScalarFloat>), active);
             Vector3f p = raycga::sphere_to_conic(hit.y, patch.alpha),
                      n = raycga::conic_normal(hit.y, patch.alpha),

@@ -70,12 +70,27 @@ namespace raycga {
 
 namespace dr = drjit;
 
-/// Cosine range [cos theta_max, cos theta_min] of the mirror patch, the polar
-/// angle theta being measured from +z at the focus (unit space).
+/**
+ * The mirror patch theta_min <= theta <= theta_max of the focus's sheet, the
+ * polar angle theta being measured from +z at the focus (unit space), in two
+ * equivalent forms: bounds on the sphere point's y_z = cos(theta), and bounds
+ * on the surface point's height p_z.  On the focus's sheet
+ * p_z = z(theta) = cos(theta) / (1 - alpha cos(theta)) increases with
+ * cos(theta), so the patch is the slab z(theta_max) <= p_z <= z(theta_min) of
+ * that sheet.  The sheet is the part of the quadric with 1 + alpha p_z > 0
+ * (there |p| = 1 + alpha p_z), i.e. p_z > -1/alpha; the hyperboloid's other
+ * sheet lies below, and the vertex of the paraboloid, spheroid and
+ * hyperboloid above, at z(pi) = -1/(1 + alpha).  So z_lo >= -1/alpha also
+ * rejects the other sheet, and a patch without a lower bound (theta_max = 180)
+ * has z_lo = -1/alpha, not the vertex's height, which rounding could cut.
+ * ConicMirror::patch() fills it.
+ */
 template <typename Value> struct ConicPatch {
     Value alpha;      ///< eccentricity
-    Value cos_min;    ///< cos(theta_max)
-    Value cos_max;    ///< cos(theta_min)
+    Value cos_min;    ///< cos(theta_max), or -2: no bound (theta_max = 180)
+    Value cos_max;    ///< cos(theta_min), or  2: no bound (theta_min = 0)
+    Value z_lo;       ///< z(theta_max), or -1/alpha (-inf for alpha = 0): no bound
+    Value z_hi;       ///< z(theta_min), or +inf: no bound
 };
 
 /// A small intersection record (the full surface interaction is built from it).
@@ -151,12 +166,15 @@ sphere_meets(const Vector3 &o, const Vector3 &d, const Value &alpha) {
  * to the paraboloid's axis A = 0 exactly -- its line meets the sphere at the
  * north pole, the paraboloid's point at infinity -- so q / A is infinite and
  * C / q = -C / 2B is the hit, the case an implicit-quadric solver that divides
- * by A loses.  A hit's sphere point is y = c_alpha^-1(p) = p / (1 + alpha p_z),
- * and on the focus's sheet 1 + alpha p_z = |p| > 0, so the patch bound
- * cos(theta) = y_z in [cos_min, cos_max] needs no division:
- * cos_min (1 + alpha p_z) <= p_z <= cos_max (1 + alpha p_z).  The nearer
- * valid root is taken (the projective map does not keep the order along the
- * ray).  Returns the small intersection record (valid, t, root, y).
+ * by A loses.  A root is a hit when its point is in the patch, which is the
+ * slab z_lo <= p_z <= z_hi (ConicPatch: no division, and it rejects the
+ * hyperboloid's other sheet), and when t0 + t is in (0, maxt], maxt clamped to
+ * the largest finite value so that an infinite root is no hit.  A ray that
+ * misses the quadric has B^2 - A C < 0: its roots are NaN and fail every
+ * comparison, as do the roots of a ray of zero direction.  The nearer valid
+ * root is taken (the projective map does not keep the order along the ray).
+ * Returns the small intersection record (valid, t, root, y), y the hit's
+ * sphere point c_alpha^-1(p) = p / (1 + alpha p_z).
  */
 template <typename Value, typename Vector3>
 ConicHit<Value, Vector3> intersect_conic(const Vector3 &o_ray, const Vector3 &d,
@@ -172,16 +190,14 @@ ConicHit<Value, Vector3> intersect_conic(const Vector3 &o_ray, const Vector3 &d,
           B = dr::fmadd(o.x(), d.x(), dr::fmadd(o.y(), d.y(), d.z() * dr::fmsub(e, o.z(), a))),
           C = dr::fmadd(o.x(), o.x(), dr::fmadd(o.y(), o.y(),
                         dr::fmsub(one_m, o.z(), Value(1)) * dr::fmadd(one_p, o.z(), Value(1))));
-    Value disc = dr::fmsub(B, B, A * C);
-    active &= disc >= Value(0);
-    Value q = -(B + dr::copysign(dr::sqrt(dr::maximum(disc, Value(0))), B));
+    Value q = -(B + dr::copysign(dr::sqrt(dr::fmsub(B, B, A * C)), B));
     Value t_1 = q / A, t_2 = C / q;            // relative to t0
 
+    // t0 + t in (0, maxt] as t in (lo, hi]; the slab test on p_z = o_z + t d_z
+    Value lo = -t0, hi = dr::minimum(maxt, dr::Largest<Value>) - t0;
     auto accept = [&](const Value &t) {
-        Value pz = dr::fmadd(t, d.z(), o.z()), w = dr::fmadd(a, pz, Value(1));
-        return (w > Value(0)) && (pz >= patch.cos_min * w) && (pz <= patch.cos_max * w) &&
-               (dr::abs(t) < dr::Infinity<Value>) &&           // NaN and +-inf fail here
-               (t + t0 > Value(0)) && (t + t0 <= maxt);
+        Value pz = dr::fmadd(t, d.z(), o.z());
+        return (pz >= patch.z_lo) && (pz <= patch.z_hi) && (t > lo) && (t <= hi);
     };
     Mask ok_1 = active && accept(t_1),
          ok_2 = active && accept(t_2);

@@ -71,14 +71,21 @@ struct ConicMirror {
     double cos_min() const { return std::cos(theta_max); }
     double cos_max() const { return std::cos(theta_min); }
 
-    /// The patch's cosine bounds for intersect_conic, computed once by read():
-    /// a bound at a vertex (theta_min = 0 on the spheroid, theta_max = 180) is
-    /// no bound, so that rounding of the sphere point's y_z just past +-1 cannot
-    /// cut a hit at the vertex.
+    /// The patch's bounds for intersect_conic and the sensor (conic.h:
+    /// ConicPatch), computed once by read(): a bound at a vertex (theta_min = 0
+    /// on the spheroid, theta_max = 180) is no bound, so that rounding of a hit
+    /// at the vertex cannot cut it.
     double patch_cos[2] = { -2.0, 2.0 };
+    double patch_z[2] = { -std::numeric_limits<double>::infinity(),
+                          std::numeric_limits<double>::infinity() };
     template <typename Value> ConicPatch<Value> patch() const {
-        return { Value(alpha), Value(patch_cos[0]), Value(patch_cos[1]) };
+        return { Value(alpha), Value(patch_cos[0]), Value(patch_cos[1]),
+                 Value(patch_z[0]), Value(patch_z[1]) };
     }
+
+    /// Height p_z = cos(theta) / (1 - alpha cos(theta)) of the focus's sheet
+    /// at polar angle theta, in unit space.
+    double z_of_cos(double c) const { return c / (1.0 - alpha * c); }
 
     /// Polar angle below which the conic has no point of the focus's sheet:
     /// the half-angle acos(1/alpha) of the asymptotic cone for alpha >= 1 (the
@@ -165,6 +172,9 @@ struct ConicMirror {
         param_theta_max = (float) tmax;
         patch_cos[0] = theta_max >= M_PI ? -2.0 : cos_min();
         patch_cos[1] = theta_min <= 0.0 ? 2.0 : cos_max();
+        patch_z[0] = theta_max < M_PI ? z_of_cos(cos_min())
+                   : alpha > 0.0 ? -1.0 / alpha : -std::numeric_limits<double>::infinity();
+        patch_z[1] = theta_min > 0.0 ? z_of_cos(cos_max()) : std::numeric_limits<double>::infinity();
     }
 
     /// Sets the transforms from a to_world matrix (rigid motion and uniform scale).
