@@ -66,7 +66,9 @@ def _available(shape):
 
 def throughput(n_rays, repeat):
     rng = np.random.default_rng(1)
-    print(f"\n1. ray_intersect_preliminary, {n_rays} rays per batch, llvm_ad_rgb, best of {repeat}")
+    rounds = max(10, 3 * repeat)
+    print(f"\n1. ray_intersect_preliminary, {n_rays} rays per batch, llvm_ad_rgb, best of "
+          f"{rounds} rounds, mirror and sphere alternating")
 
     def rays_for(radius):
         # origins on the plane z = -3 radius under the object, aimed at random
@@ -79,7 +81,7 @@ def throughput(n_rays, repeat):
         d /= np.linalg.norm(d, axis=1, keepdims=True)
         return mi.Ray3f(mi.Point3f(o.T.astype(np.float32)), mi.Vector3f(d.T.astype(np.float32)))
 
-    def rate(shape, ray):
+    def runner(shape, ray):
         scene = mi.load_dict({"type": "scene", "s": shape})
 
         def run():
@@ -87,10 +89,9 @@ def throughput(n_rays, repeat):
             dr.eval(pi.t)
             dr.sync_thread()
             return pi
-        run()                                   # compile the kernel
-        t, pi = best_of(run, repeat)
+        pi = run()                              # compile the kernel
         hit = float(np.count_nonzero(np.array(pi.is_valid()))) / n_rays
-        return n_rays / t, hit
+        return run, hit
 
     for label, shape in MIRRORS:
         if not _available(shape):
@@ -99,10 +100,16 @@ def throughput(n_rays, repeat):
         bbox = mi.load_dict(shape).bbox()
         radius = float(dr.max(bbox.extents())) / 2
         ray = rays_for(radius)
-        # Mitsuba's sphere of the same size, centred at the focus, on the same rays
-        r_mirror, h_mirror = rate(shape, ray)
-        r_sphere, h_sphere = rate({"type": "sphere", "center": [0.0, 0.0, 0.0],
-                                   "radius": radius}, ray)
+        # Mitsuba's sphere of the same size, centred at the focus, on the same
+        # rays; the two alternate, so that both see the same load on the machine
+        run_m, h_mirror = runner(shape, ray)
+        run_s, h_sphere = runner({"type": "sphere", "center": [0.0, 0.0, 0.0],
+                                  "radius": radius}, ray)
+        t_m = t_s = np.inf
+        for _ in range(rounds):
+            t_m = min(t_m, best_of(run_m, 1)[0])
+            t_s = min(t_s, best_of(run_s, 1)[0])
+        r_mirror, r_sphere = n_rays / t_m, n_rays / t_s
         print(f"  {label:<18}: {r_mirror / 1e6:7.1f} M rays/s (hit {h_mirror:.0%})   "
               f"sphere {r_sphere / 1e6:7.1f} M rays/s (hit {h_sphere:.0%})   "
               f"ratio {r_mirror / r_sphere:5.2f}x")

@@ -97,8 +97,7 @@ template <typename Value> struct ConicPatch {
 template <typename Value, typename Vector3> struct ConicHit {
     dr::mask_t<Value> valid;
     Value t;          ///< ray parameter of the hit (same in unit and world space)
-    Value root;       ///< +1 or -1: which of the two roots (q/A, C/q) was hit
-    Vector3 y;        ///< the hit's preimage on the unit sphere
+    Vector3 y;        ///< the hit's preimage on the unit sphere (if asked for)
 };
 
 /// c_alpha: unit sphere (or any point) -> conic, p = y / (1 - alpha y_z).
@@ -173,10 +172,12 @@ sphere_meets(const Vector3 &o, const Vector3 &d, const Value &alpha) {
  * misses the quadric has B^2 - A C < 0: its roots are NaN and fail every
  * comparison, as do the roots of a ray of zero direction.  The nearer valid
  * root is taken (the projective map does not keep the order along the ray).
- * Returns the small intersection record (valid, t, root, y), y the hit's
- * sphere point c_alpha^-1(p) = p / (1 + alpha p_z).
+ * Returns the small intersection record (valid, t, y), y the hit's sphere
+ * point c_alpha^-1(p) = p / (1 + alpha p_z) if SpherePoint (the shapes'
+ * preliminary intersection does without it, and the compiler does not drop
+ * it on its own: measured 20 % of the routine's time), else zero.
  */
-template <typename Value, typename Vector3>
+template <bool SpherePoint = true, typename Value, typename Vector3>
 ConicHit<Value, Vector3> intersect_conic(const Vector3 &o_ray, const Vector3 &d,
                                          const ConicPatch<Value> &patch,
                                          const Value &maxt,
@@ -207,9 +208,12 @@ ConicHit<Value, Vector3> intersect_conic(const Vector3 &o_ray, const Vector3 &d,
     hit.valid = ok_1 || ok_2;
     Value t_rel = dr::select(take_2, t_2, t_1);
     hit.t     = dr::select(hit.valid, t_rel + t0, dr::Infinity<Value>);
-    hit.root  = dr::select(take_2, Value(-1), Value(1));
-    Vector3 p = dr::fmadd(d, dr::select(hit.valid, t_rel, Value(0)), o);
-    hit.y     = p * dr::rcp(dr::fmadd(a, p.z(), Value(1)));   // c_alpha^-1(p)
+    if constexpr (SpherePoint) {
+        Vector3 p = dr::fmadd(d, dr::select(hit.valid, t_rel, Value(0)), o);
+        hit.y = p * dr::rcp(dr::fmadd(a, p.z(), Value(1)));   // c_alpha^-1(p)
+    } else {
+        hit.y = dr::zeros<Vector3>();
+    }
     return hit;
 }
 

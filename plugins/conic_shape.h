@@ -125,13 +125,10 @@ public:
         Value3 o = m_mirror.world_to_unit.point(Value3(ray.o)),
                d = m_mirror.world_to_unit.vector(Value3(ray.d));
         Value maxt(ray.maxt);
-        auto hit = raycga::intersect_conic(o, d, m_mirror.template patch<Value>(), maxt,
-                                           dr::mask_t<Value>(active));
-        dr::mask_t<FloatP> valid(hit.valid);
-        FloatP t = dr::select(valid, FloatP(hit.t), dr::Infinity<FloatP>);
-        // prim_uv.x: which of the two sphere points was hit (+1 / -1; informative)
-        return { valid, t, Point<FloatP, 2>(FloatP(hit.root), FloatP(0)),
-                 ((uint32_t) -1), 0 };
+        auto hit = raycga::intersect_conic</*SpherePoint=*/false>(
+            o, d, m_mirror.template patch<Value>(), maxt, dr::mask_t<Value>(active));
+        // hit.t is infinite where there is no hit
+        return { dr::mask_t<FloatP>(hit.valid), FloatP(hit.t), dr::zeros<Point<FloatP, 2>>(), ((uint32_t) -1), 0 };
     }
 
     template <typename FloatP, typename Ray3fP>

@@ -408,14 +408,17 @@ def test03_vertices_latus_rectum_and_far_vertex(variant, alpha):
         assert np.allclose(out["n"][i], xf.normal(normalize(np.array(nl, float))), atol=1e-5)
 
 
-def test04_other_sheet_is_not_part_of_the_hyperboloid(variant):
+@pytest.mark.parametrize("alpha", [1.2, 2.0, 10.0])
+def test04_other_sheet_is_not_part_of_the_hyperboloid(variant, alpha):
     """Rays that meet only the other sheet of the two-sheet hyperboloid
     (|p| = -(l + alpha p_z), vertex at z = -l/(alpha - 1)) miss; rays that
-    cross the other sheet first hit the focus's sheet."""
-    alpha, ell = 2.0, 1.0
+    cross the other sheet first hit the focus's sheet.  With theta_max = 180
+    the plugin's only guard against the other sheet is its height bound
+    p_z > -l/alpha, between the two vertices (close together for alpha = 10)."""
+    ell = 1.0
     xf = Xform(Rotation.from_euler("xyz", [30, 0, 45], degrees=True).as_matrix(), 2.0,
                [1.0, 0.0, -1.0])
-    shape = conic(alpha, ell, 65.0, 180.0, xf)
+    shape = conic(alpha, ell, theta_limit_deg(alpha) + 10.0, 180.0, xf)
     z_other = -ell / (alpha - 1)                     # -1
     n = 50
     rng = np.random.default_rng(3)
