@@ -3,7 +3,7 @@
 1. Ray-intersection throughput (``Scene.ray_intersect_preliminary`` on Dr.Jit's
    LLVM backend) of each mirror shape against Mitsuba's built-in ``sphere`` in
    the same place, on the same rays: a batch of rays aimed at the mirror from
-   below (the para-catadioptric camera's side), about 90 % of them hitting.
+   below (the para-catadioptric camera's side); the share that hits is printed.
 2. The para-catadioptric line scene (``scenes/lines_shape.xml``) rendered at
    1024 x 1024, 16 spp, ``path`` with ``max_depth`` 3, with the analytic
    ``paraboloid`` shape, with the exact path (the ``catadioptric`` sensor,

@@ -128,7 +128,8 @@ public:
         auto hit = raycga::intersect_conic</*SpherePoint=*/false>(
             o, d, m_mirror.template patch<Value>(), maxt, dr::mask_t<Value>(active));
         // hit.t is infinite where there is no hit
-        return { dr::mask_t<FloatP>(hit.valid), FloatP(hit.t), dr::zeros<Point<FloatP, 2>>(), ((uint32_t) -1), 0 };
+        return { dr::mask_t<FloatP>(hit.valid), FloatP(hit.t), dr::zeros<Point<FloatP, 2>>(),
+                 ((uint32_t) -1), 0 };
     }
 
     template <typename FloatP, typename Ray3fP>

@@ -419,7 +419,7 @@ def test04_other_sheet_is_not_part_of_the_hyperboloid(variant, alpha):
     xf = Xform(Rotation.from_euler("xyz", [30, 0, 45], degrees=True).as_matrix(), 2.0,
                [1.0, 0.0, -1.0])
     shape = conic(alpha, ell, theta_limit_deg(alpha) + 10.0, 180.0, xf)
-    z_other = -ell / (alpha - 1)                     # -1
+    z_other = -ell / (alpha - 1)
     n = 50
     rng = np.random.default_rng(3)
     # horizontal chords below the other sheet's vertex: they cross only the other sheet
