@@ -108,8 +108,55 @@ def direction_to_stereo(u, ell):
 # Line image
 # ----------------------------------------------------------------------------
 
+class LineArc:
+    """The arc of directions under which a segment ``p0 -> p1`` is seen from
+    the focus, ``g(psi) = cos(psi) e_a + sin(psi) e_b``, ``psi in [0,
+    psi_end]``, and the line's points along it.  Shared by the circle record
+    :class:`LineImage` and the conic record
+    :class:`raycga.omnidir.ConicLineImage`, which provide ``e_a``, ``e_b``,
+    ``p0_local`` and ``p1_local``.
+    """
+
+    def directions(self, psi):
+        """Local unit directions ``g(psi)`` of the arc.
+
+        Parameters
+        ----------
+        psi : array_like
+            Arc parameter(s) in radians (0 at ``p0``, ``psi_end`` at ``p1``).
+
+        Returns
+        -------
+        ndarray, shape (..., 3)
+        """
+        psi = np.asarray(psi, dtype=np.float64)[..., None]
+        return np.cos(psi) * self.e_a + np.sin(psi) * self.e_b
+
+    def points_local(self, psi):
+        """3-D points of the line (local frame) seen along ``g(psi)``.
+
+        Parameters
+        ----------
+        psi : array_like
+            Arc parameter(s), radians.
+
+        Returns
+        -------
+        ndarray, shape (..., 3)
+            Intersection of the ray from the focus along ``g(psi)`` with the
+            (infinite) line.
+        """
+        g = self.directions(psi)
+        m = self.p1_local - self.p0_local
+        a = self.p0_local
+        # a + t m = s g  ->  solve in least squares (exact when coplanar)
+        # s = |a x m| / |g x m|
+        s = np.linalg.norm(np.cross(a, m)) / np.linalg.norm(np.cross(g, m), axis=-1)
+        return s[..., None] * g
+
+
 @dataclass
-class LineImage:
+class LineImage(LineArc):
     """Analytic image of a 3-D segment in a para-catadioptric camera.
 
     The line's points are seen along the directions of the great circle
@@ -159,43 +206,6 @@ class LineImage:
     visible: list = field(default_factory=list)
     polyline: list = field(default_factory=list)
     camera: "ParaCatadioptricCamera | None" = field(default=None, repr=False)
-
-    def directions(self, psi):
-        """Local unit directions ``g(psi)`` of the arc.
-
-        Parameters
-        ----------
-        psi : array_like
-            Arc parameter(s) in radians (0 at ``p0``, ``psi_end`` at ``p1``).
-
-        Returns
-        -------
-        ndarray, shape (..., 3)
-        """
-        psi = np.asarray(psi, dtype=np.float64)[..., None]
-        return np.cos(psi) * self.e_a + np.sin(psi) * self.e_b
-
-    def points_local(self, psi):
-        """3-D points of the line (local frame) seen along ``g(psi)``.
-
-        Parameters
-        ----------
-        psi : array_like
-            Arc parameter(s), radians.
-
-        Returns
-        -------
-        ndarray, shape (..., 3)
-            Intersection of the ray from the focus along ``g(psi)`` with the
-            (infinite) line.
-        """
-        g = self.directions(psi)
-        m = self.p1_local - self.p0_local
-        a = self.p0_local
-        # a + t m = s g  ->  solve in least squares (exact when coplanar)
-        # s = |a x m| / |g x m|
-        s = np.linalg.norm(np.cross(a, m)) / np.linalg.norm(np.cross(g, m), axis=-1)
-        return s[..., None] * g
 
     def pixels(self, psi):
         """Pixel coordinates of the arc at parameter(s) ``psi``.

@@ -143,7 +143,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .catadioptric import MirrorFrame
+from .catadioptric import LineArc, MirrorFrame
 
 __all__ = [
     "UnifiedCamera",
@@ -292,7 +292,7 @@ def opencv_project(points, params):
 # ----------------------------------------------------------------------------
 
 @dataclass
-class ConicLineImage:
+class ConicLineImage(LineArc):
     """Analytic image of a 3-D segment in a :class:`UnifiedCamera`: a conic.
 
     The segment's points are seen along the arc ``g(psi) = cos(psi) e_a +
@@ -334,18 +334,6 @@ class ConicLineImage:
     visible: list = field(default_factory=list)
     polyline: list = field(default_factory=list)
     camera: "UnifiedCamera | None" = field(default=None, repr=False)
-
-    def directions(self, psi):
-        """Local unit directions ``g(psi)`` of the arc (shape ``(..., 3)``)."""
-        psi = np.asarray(psi, dtype=np.float64)[..., None]
-        return np.cos(psi) * self.e_a + np.sin(psi) * self.e_b
-
-    def points_local(self, psi):
-        """3-D points of the (infinite) line seen along ``g(psi)`` (local frame)."""
-        g = self.directions(psi)
-        m = self.p1_local - self.p0_local
-        s = np.linalg.norm(np.cross(self.p0_local, m)) / np.linalg.norm(np.cross(g, m), axis=-1)
-        return s[..., None] * g
 
     def pixels(self, psi):
         """Pixel coordinates of the arc at parameter(s) ``psi``.

@@ -305,3 +305,187 @@ def surface_point_local(ell, alpha, phi, theta):
     r = polar_r(ell, alpha, theta)
     return r[..., None] * np.stack([np.sin(theta) * np.cos(phi),
                                     np.sin(theta) * np.sin(phi), np.cos(theta)], -1)
+
+
+def param_point(ell, alpha, u, v, tmin, tmax):
+    """The plugin's parameterisation p(u, v), local frame."""
+    return surface_point_local(ell, alpha, *uv_to_angles(u, v, tmin, tmax))
+
+
+def param_normal(ell, alpha, u, v, tmin, tmax):
+    return ref_normal_local(param_point(ell, alpha, u, v, tmin, tmax), alpha)
+
+
+def mirror_size(ell, alpha, tmin):
+    """Largest distance from the focus over the patch (r decreases with theta)."""
+    return float(polar_r(ell, alpha, np.radians(tmin)))
+
+
+def world_rays(xf, ell, o_loc, d_loc):
+    """Local rays (units of l) -> float32-exact world rays (unit directions)."""
+    return f32(xf.point(o_loc * ell)), f32(normalize(xf.vector(d_loc)))
+
+
+def scene_scale(xf, ell, alpha, tmin, ow):
+    size = xf.s * mirror_size(ell, alpha, tmin)
+    return max(np.abs(xf.T).max(), np.abs(ow).max(), size)
+
+
+def focus_rays(xf, u, v, tmin, tmax):
+    """World rays from the focus along the direction of p(u, v): they hit
+    exactly p(u, v) (the polar angle of a point seen from the focus is its
+    theta)."""
+    phi, th = uv_to_angles(u, v, tmin, tmax)
+    d_loc = np.stack([np.sin(th) * np.cos(phi), np.sin(th) * np.sin(phi), np.cos(th)], -1)
+    o = f32(np.broadcast_to(xf.T, d_loc.shape))
+    return o, f32(normalize(xf.vector(d_loc)))
+
+
+def check_against_reference(out, ref, xf, ell, alpha, tmin, tmax, L, ow, dw, what,
+                            check_derivs=True, dv_slack=True):
+    """Compares a traced batch with the independent reference.
+
+    ``dv_slack`` widens the v-derivative tolerance where phi is ill-conditioned
+    (near the vertex, by the angular tolerance); the paraboloid's tests hold
+    without it."""
+    amb = ref["ambiguous"]
+    sure = ~amb
+    assert amb.mean() < 0.05, f"{what}: too many ambiguous rays ({amb.sum()})"
+    # hit / miss
+    wrong = sure & (out["valid"] != ref["hit"])
+    if wrong.any():
+        i = np.nonzero(wrong)[0][0]
+        pytest.fail(f"{what}: {wrong.sum()} hit/miss disagreements; e.g. ray o={ow[i]} "
+                    f"d={dw[i]}: plugin valid={out['valid'][i]} t={out['t'][i]}, "
+                    f"reference hit={ref['hit'][i]} t={ref['t'][i]}")
+    miss = sure & ~ref["hit"]
+    assert np.all(np.isinf(out["t"][miss])), f"{what}: a miss with finite t"
+    assert_finite_hits(out, what)
+    both = sure & ref["hit"]
+    tol_p = K * U * L / np.maximum(ref["cos_inc"][both], 1e-3) + K * U * L
+    # ray parameter and hit point (world space)
+    p_ref = ow[both] + ref["t"][both, None] * dw[both]
+    err_t = np.abs(out["t"][both] - ref["t"][both])
+    assert np.all(err_t <= tol_p), \
+        f"{what}: t error up to {np.max(err_t / (U * L)):.0f} U*L"
+    err_p = np.linalg.norm(out["p"][both] - p_ref, axis=1)
+    assert np.all(err_p <= tol_p), \
+        f"{what}: hit point error up to {np.max(err_p / (U * L)):.0f} U*L"
+    # the plugin's point lies on the surface (better than along the ray)
+    p_loc = xf.inv_point(out["p"][both])
+    on = np.abs(f_implicit(p_loc, ell, alpha)) * xf.s
+    assert np.all(on <= 4 * K * U * L), \
+        f"{what}: si.p off the surface by up to {np.max(on / (U * L)):.0f} U*L"
+    # normal
+    n_ref = xf.normal(ref["n"][both])
+    tol_n = K * U * (1 + tol_p / (K * U * xf.s * ell))
+    err_n = np.linalg.norm(out["n"][both] - n_ref, axis=1)
+    assert np.all(err_n <= tol_n), f"{what}: normal error up to {err_n.max():.2e}"
+    assert np.allclose(out["sh_n"][both], out["n"][both], atol=4 * U)
+    assert np.allclose(np.linalg.norm(out["n"][both], axis=1), 1.0, atol=16 * U)
+    # uv = (phi / 2 pi, (theta - theta_min) / (theta_max - theta_min))
+    q = ref["p"][both]
+    rho = np.hypot(q[:, 0], q[:, 1])
+    u_ref = (np.arctan2(q[:, 1], q[:, 0]) / (2 * np.pi)) % 1.0
+    v_ref = (ref["theta"][both] - tmin) / (tmax - tmin)
+    tol_ang = tol_p / (xf.s * np.maximum(rho, 1e-30))         # radians in phi
+    ok_u = rho * xf.s > 1e-3 * L                              # phi well defined
+    err_u = angdiff(out["uv"][both, 0], u_ref)
+    assert np.all((err_u <= tol_ang / (2 * np.pi) + 4 * U) | ~ok_u), f"{what}: u error"
+    tol_v = tol_p / (xf.s * np.linalg.norm(q, axis=1)) / np.radians(tmax - tmin) + 4 * U
+    err_v = np.abs(out["uv"][both, 1] - v_ref)
+    assert np.all(err_v <= tol_v), f"{what}: v error up to {err_v.max():.2e}"
+    assert np.all((out["uv"][both] >= -4 * U) & (out["uv"][both] <= 1 + 4 * U))
+    if not check_derivs:
+        return
+    # derivatives against central differences of the float64 parameterisation
+    uu, vv = u_ref, v_ref
+    dpu, dpv = central_fd(lambda a, b: param_point(ell, alpha, a, b, tmin, tmax), uu, vv)
+    dnu, dnv = central_fd(lambda a, b: param_normal(ell, alpha, a, b, tmin, tmax), uu, vv)
+    rel = tol_p / (xf.s * ell) + K * U + 1e-6                 # relative tolerances
+    for name, ref_loc, world in (("dp_du", dpu, xf.vector), ("dp_dv", dpv, xf.vector),
+                                 ("dn_du", dnu, xf.normal), ("dn_dv", dnv, xf.normal)):
+        r = world(ref_loc)
+        scale = np.maximum(np.linalg.norm(r, axis=1),
+                           np.linalg.norm(world(dpv if name[1] == "p" else dnv), axis=1))
+        err = np.linalg.norm(out[name][both] - r, axis=1)
+        # u derivatives need a well-defined phi; the v derivatives' direction
+        # turns with phi, ill-conditioned near the vertex (by tol_ang)
+        okm = ok_u if name.endswith("du") else np.ones_like(ok_u)
+        slack = 0.0 if name.endswith("du") or not dv_slack else np.minimum(tol_ang, 1.0)
+        bad = (err > 8 * (rel + slack) * scale) & okm
+        assert not bad.any(), \
+            f"{what}: si.{name} error up to {np.max(err[okm] / scale[okm]):.2e} (relative)"
+
+
+def check_parameterization(shape, xf, ell, alpha, tmin, tmax, L, what):
+    """Rays from the focus towards p(u, v) on a (u, v) grid and at +-h in u and
+    v: si.p = p(u, v), si.uv = (u, v), the analytic outward normal, and dp/du,
+    dp/dv, dn/du, dn/dv against central differences of the float64
+    parameterisation and of the plugin's own hits, with n orthogonal to the
+    tangents and to its derivatives.  Returns (u, v, p_ref) of the grid."""
+    uu, vv = np.meshgrid(np.linspace(0.03, 0.97, 9), np.linspace(0.05, 0.95, 7))
+    uu, vv = uu.ravel(), vv.ravel()
+    h = 1e-3
+    U5 = np.concatenate([uu, uu + h, uu - h, uu, uu])
+    V5 = np.concatenate([vv, vv, vv, vv + h, vv - h])
+    o, d = focus_rays(xf, U5, V5, tmin, tmax)
+    out = trace(shape, o, d)
+    assert out["valid"].all(), "a ray from the focus towards p(u, v) missed"
+    assert_finite_hits(out, what)
+    n = len(uu)
+    sl = [slice(i * n, (i + 1) * n) for i in range(5)]
+    # hit points are p(u, v), and si.uv is (u, v)
+    p_ref = xf.point(param_point(ell, alpha, U5, V5, tmin, tmax))
+    assert np.max(np.linalg.norm(out["p"] - p_ref, axis=1)) <= K * U * L
+    assert np.all(angdiff(out["uv"][:, 0], U5) <= 1e-5)
+    assert np.allclose(out["uv"][:, 1], V5, atol=1e-5)
+    # analytic normal of the implicit surface
+    n_ref = xf.normal(param_normal(ell, alpha, uu, vv, tmin, tmax))
+    assert np.allclose(out["n"][sl[0]], n_ref, atol=1e-5)
+    # orientation: outwards = away from the focus = along these rays
+    assert np.all(np.einsum("ij,ij->i", out["n"][sl[0]], d[sl[0]]) > 0)
+    # derivatives against central differences of the float64 parameterisation
+    dpu, dpv = central_fd(lambda a, b: param_point(ell, alpha, a, b, tmin, tmax), uu, vv)
+    dnu, dnv = central_fd(lambda a, b: param_normal(ell, alpha, a, b, tmin, tmax), uu, vv)
+    for name, r in (("dp_du", xf.vector(dpu)), ("dp_dv", xf.vector(dpv)),
+                    ("dn_du", xf.normal(dnu)), ("dn_dv", xf.normal(dnv))):
+        got = out[name][sl[0]]
+        err = np.linalg.norm(got - r, axis=1) / np.linalg.norm(r, axis=1)
+        assert err.max() < 1e-4, f"{name}: relative error {err.max():.2e}"
+    # ... and against central differences of the plugin's own hits
+    for name, key, a, b in (("dp_du", "p", 1, 2), ("dp_dv", "p", 3, 4),
+                            ("dn_du", "n", 1, 2), ("dn_dv", "n", 3, 4)):
+        fd = (out[key][sl[a]] - out[key][sl[b]]) / (2 * h)
+        got = out[name][sl[0]]
+        err = np.linalg.norm(got - fd, axis=1) / np.linalg.norm(got, axis=1)
+        assert err.max() < 2e-3, f"{name} vs FD of si.{key}: relative error {err.max():.2e}"
+    # the normal is orthogonal to the tangents and to its own derivatives
+    nn = out["n"][sl[0]]
+    for name in ("dp_du", "dp_dv"):
+        t = out[name][sl[0]]
+        c = np.abs(np.einsum("ij,ij->i", nn, t)) / np.linalg.norm(t, axis=1)
+        assert c.max() < 1e-5, f"n . {name} / |{name}| = {c.max():.2e}"
+    for name in ("dn_du", "dn_dv"):
+        c = np.abs(np.einsum("ij,ij->i", nn, out[name][sl[0]]))
+        assert c.max() < 1e-5
+    cr = np.cross(out["dp_du"][sl[0]], out["dp_dv"][sl[0]])
+    assert np.allclose(np.abs(np.einsum("ij,ij->i", normalize(cr), nn)), 1, atol=1e-5)
+    return uu, vv, p_ref[sl[0]]
+
+
+def check_flip_normals(make_shape, xf, tmin, tmax, rng):
+    """flip_normals=True negates n, sh_n, dn_du and dn_dv and changes nothing
+    else; default normals point away from the focus, flipped ones towards it.
+    ``make_shape(**kw)`` loads the shape with the extra properties kw."""
+    uu, vv = rng.uniform(0.05, 0.95, 50), rng.uniform(0.05, 0.95, 50)
+    o, d = focus_rays(xf, uu, vv, tmin, tmax)
+    a = trace(make_shape(), o, d)
+    b = trace(make_shape(flip_normals=True), o, d)
+    assert a["valid"].all() and b["valid"].all()
+    for k in ("t", "p", "uv", "dp_du", "dp_dv"):
+        assert np.allclose(a[k], b[k], rtol=0, atol=1e-6 * max(1, np.abs(a[k]).max())), k
+    for k in ("n", "sh_n", "dn_du", "dn_dv"):
+        assert np.allclose(a[k], -b[k], atol=1e-6), k
+    assert np.all(np.einsum("ij,ij->i", a["n"], d) > 0)
+    assert np.all(np.einsum("ij,ij->i", b["n"], d) < 0)

@@ -47,21 +47,14 @@ from shape_helpers import (F32, FIELDS, KA, U, VARIANTS, K, Xform, all_flags, an
                            variant, _variant_usable)
 from shape_helpers import (f_implicit, polar_r, ref_intersect, ref_normal_local,  # noqa: F401
                            ref_roots, surface_point_local)
+from shape_helpers import (check_against_reference, check_flip_normals,  # noqa: F401
+                           check_parameterization, focus_rays, mirror_size, param_point,
+                           param_normal, scene_scale, world_rays)
 
 
 SPHEROID_ALPHAS = [0.05, 0.3, 0.6, 0.85, 0.97]
 HYPERBOLOID_ALPHAS = [1.03, 1.3, 1.8, 2.4, 2.9]
 ALPHAS = SPHEROID_ALPHAS + HYPERBOLOID_ALPHAS
-
-
-# ---------------------------------------------------------------------------
-# Variant handling
-# ---------------------------------------------------------------------------
-
-
-
-
-
 
 
 # ---------------------------------------------------------------------------
@@ -77,32 +70,6 @@ def theta_limit_deg(alpha):
     return float(np.degrees(np.arccos(1.0 / alpha))) if alpha >= 1 else 0.0
 
 
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-def param_point(ell, alpha, u, v, tmin, tmax):
-    return surface_point_local(ell, alpha, *uv_to_angles(u, v, tmin, tmax))
-
-
-def param_normal(ell, alpha, u, v, tmin, tmax):
-    return ref_normal_local(param_point(ell, alpha, u, v, tmin, tmax), alpha)
-
-
-
-
 def rho_of(ell, alpha, theta_deg):
     """Distance from the axis of the circle of polar angle theta."""
     t = np.radians(theta_deg)
@@ -112,11 +79,6 @@ def rho_of(ell, alpha, theta_deg):
 def z_of(ell, alpha, theta_deg):
     t = np.radians(theta_deg)
     return polar_r(ell, alpha, t) * np.cos(t)
-
-
-def mirror_size(ell, alpha, tmin):
-    """Largest distance from the focus over the patch (r decreases with theta)."""
-    return float(polar_r(ell, alpha, np.radians(tmin)))
 
 
 def second_focus(ell, alpha):
@@ -141,11 +103,6 @@ def second_focus(ell, alpha):
 # ---------------------------------------------------------------------------
 
 
-
-
-
-
-
 def shape_dict(alpha, ell=1.0, tmin=None, tmax=180.0, xf=None, **kw):
     d = {"type": plugin_for(alpha), "semi_latus_rectum": ell, "theta_max": tmax}
     if alpha != 1:
@@ -160,95 +117,6 @@ def shape_dict(alpha, ell=1.0, tmin=None, tmax=180.0, xf=None, **kw):
 
 def conic(alpha, ell=1.0, tmin=None, tmax=180.0, xf=None, **kw):
     return mi.load_dict(shape_dict(alpha, ell, tmin, tmax, xf, **kw))
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-def world_rays(xf, ell, o_loc, d_loc):
-    """Local rays (units of l) -> float32-exact world rays (unit directions)."""
-    return f32(xf.point(o_loc * ell)), f32(normalize(xf.vector(d_loc)))
-
-
-def scene_scale(xf, ell, alpha, tmin, ow):
-    size = xf.s * mirror_size(ell, alpha, tmin)
-    return max(np.abs(xf.T).max(), np.abs(ow).max(), size)
-
-
-def check_against_reference(out, ref, xf, ell, alpha, tmin, tmax, L, ow, dw, what,
-                            check_derivs=True):
-    """Compares a traced batch with the independent reference."""
-    amb = ref["ambiguous"]
-    sure = ~amb
-    assert amb.mean() < 0.05, f"{what}: too many ambiguous rays ({amb.sum()})"
-    wrong = sure & (out["valid"] != ref["hit"])
-    if wrong.any():
-        i = np.nonzero(wrong)[0][0]
-        pytest.fail(f"{what}: {wrong.sum()} hit/miss disagreements; e.g. ray o={ow[i]} "
-                    f"d={dw[i]}: plugin valid={out['valid'][i]} t={out['t'][i]}, "
-                    f"reference hit={ref['hit'][i]} t={ref['t'][i]}")
-    assert_finite_hits(out, what)
-    both = sure & ref["hit"]
-    tol_p = K * U * L / np.maximum(ref["cos_inc"][both], 1e-3) + K * U * L
-    p_ref = ow[both] + ref["t"][both, None] * dw[both]
-    err_t = np.abs(out["t"][both] - ref["t"][both])
-    assert np.all(err_t <= tol_p), \
-        f"{what}: t error up to {np.max(err_t / (U * L)):.0f} U*L"
-    err_p = np.linalg.norm(out["p"][both] - p_ref, axis=1)
-    assert np.all(err_p <= tol_p), \
-        f"{what}: hit point error up to {np.max(err_p / (U * L)):.0f} U*L"
-    p_loc = xf.inv_point(out["p"][both])
-    on = np.abs(f_implicit(p_loc, ell, alpha)) * xf.s
-    assert np.all(on <= 4 * K * U * L), \
-        f"{what}: si.p off the surface by up to {np.max(on / (U * L)):.0f} U*L"
-    n_ref = xf.normal(ref["n"][both])
-    tol_n = K * U * (1 + tol_p / (K * U * xf.s * ell))
-    err_n = np.linalg.norm(out["n"][both] - n_ref, axis=1)
-    assert np.all(err_n <= tol_n), f"{what}: normal error up to {err_n.max():.2e}"
-    assert np.allclose(out["sh_n"][both], out["n"][both], atol=4 * U)
-    assert np.allclose(np.linalg.norm(out["n"][both], axis=1), 1.0, atol=16 * U)
-    q = ref["p"][both]
-    rho = np.hypot(q[:, 0], q[:, 1])
-    u_ref = (np.arctan2(q[:, 1], q[:, 0]) / (2 * np.pi)) % 1.0
-    v_ref = (ref["theta"][both] - tmin) / (tmax - tmin)
-    tol_ang = tol_p / (xf.s * np.maximum(rho, 1e-30))
-    ok_u = rho * xf.s > 1e-3 * L
-    err_u = angdiff(out["uv"][both, 0], u_ref)
-    assert np.all((err_u <= tol_ang / (2 * np.pi) + 4 * U) | ~ok_u), f"{what}: u error"
-    tol_v = tol_p / (xf.s * np.linalg.norm(q, axis=1)) / np.radians(tmax - tmin) + 4 * U
-    err_v = np.abs(out["uv"][both, 1] - v_ref)
-    assert np.all(err_v <= tol_v), f"{what}: v error up to {err_v.max():.2e}"
-    assert np.all((out["uv"][both] >= -4 * U) & (out["uv"][both] <= 1 + 4 * U))
-    if not check_derivs:
-        return
-    uu, vv = u_ref, v_ref
-    dpu, dpv = central_fd(lambda a, b: param_point(ell, alpha, a, b, tmin, tmax), uu, vv)
-    dnu, dnv = central_fd(lambda a, b: param_normal(ell, alpha, a, b, tmin, tmax), uu, vv)
-    rel = tol_p / (xf.s * ell) + K * U + 1e-6
-    for name, ref_loc, world in (("dp_du", dpu, xf.vector), ("dp_dv", dpv, xf.vector),
-                                 ("dn_du", dnu, xf.normal), ("dn_dv", dnv, xf.normal)):
-        r = world(ref_loc)
-        scale = np.maximum(np.linalg.norm(r, axis=1),
-                           np.linalg.norm(world(dpv if name[1] == "p" else dnv), axis=1))
-        err = np.linalg.norm(out[name][both] - r, axis=1)
-        # u derivatives need a well-defined phi; the v derivatives' direction
-        # turns with phi, ill-conditioned near the vertex (by tol_ang)
-        okm = ok_u if name.endswith("du") else np.ones_like(ok_u)
-        slack = 0.0 if name.endswith("du") else np.minimum(tol_ang, 1.0)
-        bad = (err > 8 * (rel + slack) * scale) & okm
-        assert not bad.any(), \
-            f"{what}: si.{name} error up to {np.max(err[okm] / scale[okm]):.2e} (relative)"
 
 
 # ---------------------------------------------------------------------------
@@ -526,15 +394,6 @@ def test06_far_away_rays(variant, alpha):
 # 2. Parameterisation: normals and derivatives against finite differences
 # ---------------------------------------------------------------------------
 
-def focus_rays(xf, u, v, tmin, tmax):
-    """World rays from the focus along the direction of p(u, v): they hit
-    exactly p(u, v) (directions from the focus are the polar angles)."""
-    phi, th = uv_to_angles(u, v, tmin, tmax)
-    d_loc = np.stack([np.sin(th) * np.cos(phi), np.sin(th) * np.sin(phi), np.cos(th)], -1)
-    o = f32(np.broadcast_to(xf.T, d_loc.shape))
-    return o, f32(normalize(xf.vector(d_loc)))
-
-
 PARAM_CASES = [(0.0, 10.0, 170.0), (0.3, 20.0, 120.0), (0.8, 5.0, 175.0), (0.95, 45.0, 180.0),
                (1.1, None, 170.0), (1.6, None, 180.0), (2.5, None, 160.0)]
 
@@ -547,49 +406,8 @@ def test07_parameterization_and_derivatives(variant, alpha, tmin, tmax):
         tmin = theta_limit_deg(alpha) + 8
     xf = Xform.random(rng, scale_range=(0.1, 10), trans=2.0)
     shape = conic(alpha, ell, tmin, tmax, xf)
-    uu, vv = np.meshgrid(np.linspace(0.03, 0.97, 9), np.linspace(0.05, 0.95, 7))
-    uu, vv = uu.ravel(), vv.ravel()
-    h = 1e-3
-    U5 = np.concatenate([uu, uu + h, uu - h, uu, uu])
-    V5 = np.concatenate([vv, vv, vv, vv + h, vv - h])
-    o, d = focus_rays(xf, U5, V5, tmin, tmax)
-    out = trace(shape, o, d)
-    assert out["valid"].all(), "a ray from the focus towards p(u, v) missed"
-    assert_finite_hits(out, variant)
-    n = len(uu)
-    sl = [slice(i * n, (i + 1) * n) for i in range(5)]
     L = max(np.abs(xf.T).max(), xf.s * mirror_size(ell, alpha, tmin))
-    p_ref = xf.point(param_point(ell, alpha, U5, V5, tmin, tmax))
-    assert np.max(np.linalg.norm(out["p"] - p_ref, axis=1)) <= K * U * L
-    assert np.all(angdiff(out["uv"][:, 0], U5) <= 1e-5)
-    assert np.allclose(out["uv"][:, 1], V5, atol=1e-5)
-    n_ref = xf.normal(param_normal(ell, alpha, uu, vv, tmin, tmax))
-    assert np.allclose(out["n"][sl[0]], n_ref, atol=1e-5)
-    # outwards = away from the focus = along these rays
-    assert np.all(np.einsum("ij,ij->i", out["n"][sl[0]], d[sl[0]]) > 0)
-    dpu, dpv = central_fd(lambda a, b: param_point(ell, alpha, a, b, tmin, tmax), uu, vv)
-    dnu, dnv = central_fd(lambda a, b: param_normal(ell, alpha, a, b, tmin, tmax), uu, vv)
-    for name, r in (("dp_du", xf.vector(dpu)), ("dp_dv", xf.vector(dpv)),
-                    ("dn_du", xf.normal(dnu)), ("dn_dv", xf.normal(dnv))):
-        got = out[name][sl[0]]
-        err = np.linalg.norm(got - r, axis=1) / np.linalg.norm(r, axis=1)
-        assert err.max() < 1e-4, f"{name}: relative error {err.max():.2e}"
-    for name, key, a, b in (("dp_du", "p", 1, 2), ("dp_dv", "p", 3, 4),
-                            ("dn_du", "n", 1, 2), ("dn_dv", "n", 3, 4)):
-        fd = (out[key][sl[a]] - out[key][sl[b]]) / (2 * h)
-        got = out[name][sl[0]]
-        err = np.linalg.norm(got - fd, axis=1) / np.linalg.norm(got, axis=1)
-        assert err.max() < 2e-3, f"{name} vs FD of si.{key}: relative error {err.max():.2e}"
-    nn = out["n"][sl[0]]
-    for name in ("dp_du", "dp_dv"):
-        t = out[name][sl[0]]
-        c = np.abs(np.einsum("ij,ij->i", nn, t)) / np.linalg.norm(t, axis=1)
-        assert c.max() < 1e-5, f"n . {name} / |{name}| = {c.max():.2e}"
-    for name in ("dn_du", "dn_dv"):
-        c = np.abs(np.einsum("ij,ij->i", nn, out[name][sl[0]]))
-        assert c.max() < 1e-5
-    cr = np.cross(out["dp_du"][sl[0]], out["dp_dv"][sl[0]])
-    assert np.allclose(np.abs(np.einsum("ij,ij->i", normalize(cr), nn)), 1, atol=1e-5)
+    check_parameterization(shape, xf, ell, alpha, tmin, tmax, L, variant)
 
 
 @pytest.mark.parametrize("alpha", [0.5, 2.0])
@@ -597,17 +415,7 @@ def test08_flip_normals(variant, alpha):
     rng = np.random.default_rng(7)
     xf = Xform.random(rng, scale_range=(0.5, 2))
     ell, tmin, tmax = 1.3, theta_limit_deg(alpha) + 10, 170.0
-    uu, vv = rng.uniform(0.05, 0.95, 50), rng.uniform(0.05, 0.95, 50)
-    o, d = focus_rays(xf, uu, vv, tmin, tmax)
-    a = trace(conic(alpha, ell, tmin, tmax, xf), o, d)
-    b = trace(conic(alpha, ell, tmin, tmax, xf, flip_normals=True), o, d)
-    assert a["valid"].all() and b["valid"].all()
-    for k in ("t", "p", "uv", "dp_du", "dp_dv"):
-        assert np.allclose(a[k], b[k], rtol=0, atol=1e-6 * max(1, np.abs(a[k]).max())), k
-    for k in ("n", "sh_n", "dn_du", "dn_dv"):
-        assert np.allclose(a[k], -b[k], atol=1e-6), k
-    assert np.all(np.einsum("ij,ij->i", a["n"], d) > 0)
-    assert np.all(np.einsum("ij,ij->i", b["n"], d) < 0)
+    check_flip_normals(lambda **kw: conic(alpha, ell, tmin, tmax, xf, **kw), xf, tmin, tmax, rng)
 
 
 # ---------------------------------------------------------------------------
@@ -857,8 +665,6 @@ def exact_world_aabb(ell, alpha, tmin, tmax, xf):
         hi[i] = xf.T[i] + xf.s * support(w)
         lo[i] = xf.T[i] - xf.s * support(-w)
     return lo, hi
-
-
 
 
 BBOX_CASES = [(a, s) for a in (0.0, 0.2, 0.5, 0.8, 0.97, 1.02, 1.5, 2.0, 2.9) for s in range(3)]

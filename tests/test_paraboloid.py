@@ -51,18 +51,9 @@ from shape_helpers import (F32, FIELDS, KA, U, VARIANTS, K, Xform, all_flags, an
                            assert_finite_hits, central_fd, f32, intersect, normalize, np_box,
                            polar_angle_deg, set_variant, trace, trace_valid_only, uv_to_angles,
                            variant, _variant_usable)
+from shape_helpers import (check_flip_normals, check_parameterization, focus_rays,  # noqa: F401
+                           world_rays)
 import shape_helpers as _ref  # noqa: E402
-
-
-
-# ---------------------------------------------------------------------------
-# Variant handling
-# ---------------------------------------------------------------------------
-
-
-
-
-
 
 
 # ---------------------------------------------------------------------------
@@ -76,8 +67,6 @@ def f_implicit(p, ell):
 def ref_normal_local(p):
     """Outward unit normal from grad f = p/|p| - e_z."""
     return _ref.ref_normal_local(p, 1.0)
-
-
 
 
 def ref_roots(o, d, ell):
@@ -95,16 +84,8 @@ def surface_point_local(ell, phi, theta):
     return _ref.surface_point_local(ell, 1.0, phi, theta)
 
 
-
-
 def param_point(ell, u, v, tmin, tmax):
-    return surface_point_local(ell, *uv_to_angles(u, v, tmin, tmax))
-
-
-def param_normal(ell, u, v, tmin, tmax):
-    return ref_normal_local(param_point(ell, u, v, tmin, tmax))
-
-
+    return _ref.param_point(ell, 1.0, u, v, tmin, tmax)
 
 
 def rim_radius(ell, theta_deg):
@@ -117,11 +98,6 @@ def rim_radius(ell, theta_deg):
 # ---------------------------------------------------------------------------
 
 
-
-
-
-
-
 def paraboloid(ell=1.0, tmin=45.0, tmax=180.0, xf=None, **kw):
     d = {"type": "paraboloid", "semi_latus_rectum": ell, "theta_min": tmin,
          "theta_max": tmax}
@@ -129,20 +105,6 @@ def paraboloid(ell=1.0, tmin=45.0, tmax=180.0, xf=None, **kw):
         d["to_world"] = xf.mi()
     d.update(kw)
     return mi.load_dict(d)
-
-
-
-
-
-
-
-
-
-
-
-
-
-
 
 
 # ---------------------------------------------------------------------------
@@ -178,85 +140,15 @@ def random_local_rays(rng, n_per, tmin, tmax):
     return o, np.concatenate(D), np.repeat(np.arange(5), k)
 
 
-def world_rays(xf, ell, o_loc, d_loc):
-    """Local rays (units of l) -> float32-exact world rays (unit directions)."""
-    ow = f32(xf.point(o_loc * ell))
-    dw = f32(normalize(xf.vector(d_loc)))
-    return ow, dw
-
-
 def scene_scale(xf, ell, tmin, ow):
-    size = xf.s * ell * np.linalg.norm(surface_point_local(1.0, 0.0, np.radians(tmin)))
-    return max(np.abs(xf.T).max(), np.abs(ow).max(), size)
+    return _ref.scene_scale(xf, ell, 1.0, tmin, ow)
 
 
 def check_against_reference(out, ref, xf, ell, tmin, tmax, L, ow, dw, what,
                             check_derivs=True):
-    """Compares a traced batch with the independent reference."""
-    amb = ref["ambiguous"]
-    sure = ~amb
-    assert amb.mean() < 0.05, f"{what}: too many ambiguous rays ({amb.sum()})"
-    # hit / miss
-    wrong = sure & (out["valid"] != ref["hit"])
-    if wrong.any():
-        i = np.nonzero(wrong)[0][0]
-        pytest.fail(f"{what}: {wrong.sum()} hit/miss disagreements; e.g. ray o={ow[i]} "
-                    f"d={dw[i]}: plugin valid={out['valid'][i]} t={out['t'][i]}, "
-                    f"reference hit={ref['hit'][i]} t={ref['t'][i]}")
-    miss = sure & ~ref["hit"]
-    assert np.all(np.isinf(out["t"][miss])), f"{what}: a miss with finite t"
-    assert_finite_hits(out, what)
-    both = sure & ref["hit"]
-    tol_p = K * U * L / np.maximum(ref["cos_inc"][both], 1e-3) + K * U * L
-    # ray parameter and hit point (world space)
-    p_ref = ow[both] + ref["t"][both, None] * dw[both]
-    err_t = np.abs(out["t"][both] - ref["t"][both])
-    assert np.all(err_t <= tol_p), \
-        f"{what}: t error up to {np.max(err_t / (U * L)):.0f} U*L"
-    err_p = np.linalg.norm(out["p"][both] - p_ref, axis=1)
-    assert np.all(err_p <= tol_p), \
-        f"{what}: hit point error up to {np.max(err_p / (U * L)):.0f} U*L"
-    # the plugin's point lies on the surface (better than along the ray)
-    p_loc = xf.inv_point(out["p"][both])
-    on = np.abs(f_implicit(p_loc, ell)) * xf.s
-    assert np.all(on <= 4 * K * U * L), f"{what}: si.p off the surface"
-    # normal
-    n_ref = xf.normal(ref["n"][both])
-    tol_n = K * U * (1 + tol_p / (K * U * xf.s * ell))
-    err_n = np.linalg.norm(out["n"][both] - n_ref, axis=1)
-    assert np.all(err_n <= tol_n), f"{what}: normal error up to {err_n.max():.2e}"
-    assert np.allclose(out["sh_n"][both], out["n"][both], atol=4 * U)
-    assert np.allclose(np.linalg.norm(out["n"][both], axis=1), 1.0, atol=16 * U)
-    # uv = (phi / 2 pi, (theta - theta_min) / (theta_max - theta_min))
-    q = ref["p"][both]
-    rho = np.hypot(q[:, 0], q[:, 1])
-    u_ref = (np.arctan2(q[:, 1], q[:, 0]) / (2 * np.pi)) % 1.0
-    v_ref = (ref["theta"][both] - tmin) / (tmax - tmin)
-    tol_ang = tol_p / (xf.s * np.maximum(rho, 1e-30))         # radians in phi
-    ok_u = rho * xf.s > 1e-3 * L                              # phi well defined
-    err_u = angdiff(out["uv"][both, 0], u_ref)
-    assert np.all((err_u <= tol_ang / (2 * np.pi) + 4 * U) | ~ok_u), f"{what}: u error"
-    tol_v = tol_p / (xf.s * np.linalg.norm(q, axis=1)) / np.radians(tmax - tmin) + 4 * U
-    err_v = np.abs(out["uv"][both, 1] - v_ref)
-    assert np.all(err_v <= tol_v), f"{what}: v error up to {err_v.max():.2e}"
-    assert np.all((out["uv"][both] >= -4 * U) & (out["uv"][both] <= 1 + 4 * U))
-    if not check_derivs:
-        return
-    # derivatives against central differences of the float64 parameterisation
-    uu, vv = u_ref, v_ref
-    dpu, dpv = central_fd(lambda a, b: param_point(ell, a, b, tmin, tmax), uu, vv)
-    dnu, dnv = central_fd(lambda a, b: param_normal(ell, a, b, tmin, tmax), uu, vv)
-    rel = tol_p / (xf.s * ell) + K * U + 1e-6                 # relative tolerances
-    for name, ref_loc, world in (("dp_du", dpu, xf.vector), ("dp_dv", dpv, xf.vector),
-                                 ("dn_du", dnu, xf.normal), ("dn_dv", dnv, xf.normal)):
-        r = world(ref_loc)
-        scale = np.maximum(np.linalg.norm(r, axis=1),
-                           np.linalg.norm(world(dpv if name[1] == "p" else dnv), axis=1))
-        err = np.linalg.norm(out[name][both] - r, axis=1)
-        okm = ok_u if name.endswith("du") else np.ones_like(ok_u)
-        bad = (err > 8 * rel * scale) & okm
-        assert not bad.any(), \
-            f"{what}: si.{name} error up to {np.max(err[okm] / scale[okm]):.2e} (relative)"
+    """shape_helpers.check_against_reference at alpha = 1."""
+    _ref.check_against_reference(out, ref, xf, ell, 1.0, tmin, tmax, L, ow, dw, what,
+                                 check_derivs, dv_slack=False)
 
 
 # ---------------------------------------------------------------------------
@@ -409,16 +301,6 @@ def test04_far_away_rays(variant):
 # 2. Parameterisation: normals and derivatives against finite differences
 # ---------------------------------------------------------------------------
 
-def focus_rays(xf, ell, u, v, tmin, tmax):
-    """World rays from the focus along the direction of p(u, v): they hit
-    exactly p(u, v) (the polar angle of a point seen from the focus is its
-    theta)."""
-    phi, th = uv_to_angles(u, v, tmin, tmax)
-    d_loc = np.stack([np.sin(th) * np.cos(phi), np.sin(th) * np.sin(phi), np.cos(th)], -1)
-    o = f32(np.broadcast_to(xf.T, d_loc.shape))
-    return o, f32(normalize(xf.vector(d_loc)))
-
-
 @pytest.mark.parametrize("seed", range(3))
 def test05_parameterization_and_derivatives(variant, seed):
     rng = np.random.default_rng(100 + seed)
@@ -431,56 +313,10 @@ def test05_parameterization_and_derivatives(variant, seed):
         have_eval = True
     except RuntimeError:
         have_eval = False   # not implemented by the plugin: rays from the focus instead
-    uu, vv = np.meshgrid(np.linspace(0.03, 0.97, 9), np.linspace(0.05, 0.95, 7))
-    uu, vv = uu.ravel(), vv.ravel()
-    h = 1e-3
-    U5 = np.concatenate([uu, uu + h, uu - h, uu, uu])
-    V5 = np.concatenate([vv, vv, vv, vv + h, vv - h])
-    o, d = focus_rays(xf, ell, U5, V5, tmin, tmax)
-    out = trace(shape, o, d)
-    assert out["valid"].all(), "a ray from the focus towards p(u, v) missed"
-    assert_finite_hits(out, variant)
-    n = len(uu)
-    sl = [slice(i * n, (i + 1) * n) for i in range(5)]
     L = max(np.abs(xf.T).max(), xf.s * ell * rim_radius(1.0, tmin) * 2)
-    # hit points are p(u, v), and si.uv is (u, v)
-    p_ref = xf.point(param_point(ell, U5, V5, tmin, tmax))
-    assert np.max(np.linalg.norm(out["p"] - p_ref, axis=1)) <= K * U * L
-    assert np.all(angdiff(out["uv"][:, 0], U5) <= 1e-5)
-    assert np.allclose(out["uv"][:, 1], V5, atol=1e-5)
-    # analytic normal of the implicit surface
-    n_ref = xf.normal(param_normal(ell, uu, vv, tmin, tmax))
-    assert np.allclose(out["n"][sl[0]], n_ref, atol=1e-5)
-    # orientation: outwards = away from the focus = along these rays
-    assert np.all(np.einsum("ij,ij->i", out["n"][sl[0]], d[sl[0]]) > 0)
-    # derivatives against central differences of the float64 parameterisation
-    dpu, dpv = central_fd(lambda a, b: param_point(ell, a, b, tmin, tmax), uu, vv)
-    dnu, dnv = central_fd(lambda a, b: param_normal(ell, a, b, tmin, tmax), uu, vv)
-    for name, r in (("dp_du", xf.vector(dpu)), ("dp_dv", xf.vector(dpv)),
-                    ("dn_du", xf.normal(dnu)), ("dn_dv", xf.normal(dnv))):
-        got = out[name][sl[0]]
-        err = np.linalg.norm(got - r, axis=1) / np.linalg.norm(r, axis=1)
-        assert err.max() < 1e-4, f"{name}: relative error {err.max():.2e}"
-    # ... and against central differences of the plugin's own hits
-    for name, key, a, b in (("dp_du", "p", 1, 2), ("dp_dv", "p", 3, 4),
-                            ("dn_du", "n", 1, 2), ("dn_dv", "n", 3, 4)):
-        fd = (out[key][sl[a]] - out[key][sl[b]]) / (2 * h)
-        got = out[name][sl[0]]
-        err = np.linalg.norm(got - fd, axis=1) / np.linalg.norm(got, axis=1)
-        assert err.max() < 2e-3, f"{name} vs FD of si.{key}: relative error {err.max():.2e}"
-    # the normal is orthogonal to the tangents and to its own derivatives
-    nn = out["n"][sl[0]]
-    for name in ("dp_du", "dp_dv"):
-        t = out[name][sl[0]]
-        c = np.abs(np.einsum("ij,ij->i", nn, t)) / np.linalg.norm(t, axis=1)
-        assert c.max() < 1e-5, f"n . {name} / |{name}| = {c.max():.2e}"
-    for name in ("dn_du", "dn_dv"):
-        c = np.abs(np.einsum("ij,ij->i", nn, out[name][sl[0]]))
-        assert c.max() < 1e-5
-    cr = np.cross(out["dp_du"][sl[0]], out["dp_dv"][sl[0]])
-    assert np.allclose(np.abs(np.einsum("ij,ij->i", normalize(cr), nn)), 1, atol=1e-5)
+    uu, vv, p_ref = check_parameterization(shape, xf, ell, 1.0, tmin, tmax, L, variant)
     if have_eval:   # if eval_parameterization ever gets implemented, it must agree
-        for i in range(0, n, 7):
+        for i in range(0, len(uu), 7):
             si = shape.eval_parameterization(mi.Point2f(uu[i], vv[i]))
             assert np.allclose(np.array(si.p).ravel(), p_ref[i], atol=K * U * L)
 
@@ -489,18 +325,7 @@ def test06_flip_normals(variant):
     rng = np.random.default_rng(7)
     xf = Xform.random(rng, scale_range=(0.5, 2))
     ell, tmin, tmax = 1.3, 40.0, 170.0
-    uu, vv = rng.uniform(0.05, 0.95, 50), rng.uniform(0.05, 0.95, 50)
-    o, d = focus_rays(xf, ell, uu, vv, tmin, tmax)
-    a = trace(paraboloid(ell, tmin, tmax, xf), o, d)
-    b = trace(paraboloid(ell, tmin, tmax, xf, flip_normals=True), o, d)
-    assert a["valid"].all() and b["valid"].all()
-    for k in ("t", "p", "uv", "dp_du", "dp_dv"):
-        assert np.allclose(a[k], b[k], rtol=0, atol=1e-6 * max(1, np.abs(a[k]).max())), k
-    for k in ("n", "sh_n", "dn_du", "dn_dv"):
-        assert np.allclose(a[k], -b[k], atol=1e-6), k
-    # default normals point away from the focus, flipped ones towards it
-    assert np.all(np.einsum("ij,ij->i", a["n"], d) > 0)
-    assert np.all(np.einsum("ij,ij->i", b["n"], d) < 0)
+    check_flip_normals(lambda **kw: paraboloid(ell, tmin, tmax, xf, **kw), xf, tmin, tmax, rng)
 
 
 # ---------------------------------------------------------------------------
@@ -523,7 +348,7 @@ def test07_rim_and_hole(variant, tmax):
     for ths, expect in ((th_in, True), (th_out, False)):
         for th in ths:
             v = (th - tmin) / (tmax - tmin)
-            o, d = focus_rays(xf, ell, phis / (2 * np.pi), np.full(12, v), tmin, tmax)
+            o, d = focus_rays(xf, phis / (2 * np.pi), np.full(12, v), tmin, tmax)
             out = trace(shape, o, d)
             assert np.all(out["valid"] == expect), f"theta={th}: valid={out['valid']}"
             if expect:
@@ -727,7 +552,7 @@ def test12_rays_starting_on_the_surface(variant):
     shape = paraboloid(ell, tmin, tmax, xf)
     n = 150
     uu, vv = rng.uniform(0, 1, n), rng.uniform(0.05, 0.95, n)
-    o, d = focus_rays(xf, ell, uu, vv, tmin, tmax)
+    o, d = focus_rays(xf, uu, vv, tmin, tmax)
     out = trace(shape, o, d)
     assert out["valid"].all()
     L = scene_scale(xf, ell, tmin, out["p"])
@@ -862,8 +687,6 @@ def bbox_trial(seed):
     tmin = rng.uniform(5, 90)
     tmax = 180.0 if seed % 2 == 0 else rng.uniform(tmin + 10, 179)
     return ell, tmin, tmax, Xform.random(rng)
-
-
 
 
 @pytest.mark.parametrize("seed", range(4))
