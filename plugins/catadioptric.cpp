@@ -201,9 +201,7 @@ public:
     using DMask = dr::mask_t<Double>;
 
     CatadioptricCamera(const Properties &props) : Base(props) {
-        double alpha = props.get<double>("eccentricity", 1.0);
-        if (!(std::isfinite(alpha) && alpha >= 0.0))
-            Throw("%s: 'eccentricity' must be a finite number >= 0 (got %g)", PluginName, alpha);
+        double alpha = props.get<double>("eccentricity", 1.0);   // checked by read()
         m_mirror.read(PluginName, props, alpha,
                       raycga::ConicMirror::default_theta_min_deg(alpha), 180.0);
         const double ell = m_mirror.ell;
@@ -322,7 +320,7 @@ public:
         raycga::ConicPatch<Double> patch = m_mirror.patch<Double>();
         DMask act = DMask(dr::detach<false>(active));
         Double inf(dr::Infinity<double>);
-        auto hit = raycga::intersect_conic(o, d, patch, inf, act);
+        auto hit = raycga::intersect_conic</*SpherePoint=*/false>(o, d, patch, inf, act);
         Double t = raycga::refine_conic_hit(o, d, alpha, dr::select(hit.valid, hit.t, Double(0.0)), inf);
         Double3 p = raycga::project_to_conic(dr::fmadd(d, t, o), alpha);
         Double3 y = dr::normalize(p);
@@ -410,7 +408,7 @@ private:
 
     /// A point of the mirror in unit space from (theta, phi).
     void mirror_point(double theta, double phi, double p[3]) const {
-        double r = 1.0 / (1.0 - m_mirror.alpha * std::cos(theta));
+        double r = m_mirror.polar_r(theta);
         p[0] = r * std::sin(theta) * std::cos(phi);
         p[1] = r * std::sin(theta) * std::sin(phi);
         p[2] = r * std::cos(theta);
@@ -419,11 +417,11 @@ private:
     /// Largest (rho + |c_x|) / depth over the patch (the default fov's tangent);
     /// NaN if a part of the patch is not in front of the camera.
     double default_tan_half() const {
-        const double a = m_mirror.alpha, t0 = m_mirror.theta_min, t1 = m_mirror.theta_max;
+        const double t0 = m_mirror.theta_min, t1 = m_mirror.theta_max;
         const double cx = std::abs(m_cam_unit[0]), cz = m_cam_unit[2];
         bool behind = false;
         auto f = [&](double t) {
-            double r = 1.0 / (1.0 - a * std::cos(t));
+            double r = m_mirror.polar_r(t);
             double depth = m_look * (r * std::cos(t) - cz);
             if (!(depth > 0.0))
                 behind = true;

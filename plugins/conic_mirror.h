@@ -87,6 +87,12 @@ struct ConicMirror {
     /// at polar angle theta, in unit space.
     double z_of_cos(double c) const { return c / (1.0 - alpha * c); }
 
+    /// Polar radius r(theta) = 1 / (1 - alpha cos(theta)) about the focus, unit
+    /// space (conic.h: polar_radius).
+    double polar_r(double theta) const {
+        return polar_radius(std::cos(theta), 0.0, alpha).first;
+    }
+
     /// Polar angle below which the conic has no point of the focus's sheet:
     /// the half-angle acos(1/alpha) of the asymptotic cone for alpha >= 1 (the
     /// paraboloid's limit, 0, is its point at infinity), none for alpha < 1.
@@ -222,8 +228,7 @@ struct ConicMirror {
 
     /// Radius of the rim circle of largest radius, and z range, in unit space.
     void unit_extent(double &rho_max, double &z_min, double &z_max) const {
-        auto rho = [&](double t) { return std::sin(t) / (1.0 - alpha * std::cos(t)); };
-        auto z = [&](double t) { return std::cos(t) / (1.0 - alpha * std::cos(t)); };
+        auto rho = [&](double t) { return std::sin(t) * polar_r(t); };
         rho_max = std::max(rho(theta_min), rho(theta_max));
         // rho(theta) is stationary where cos(theta) = alpha (ellipse and sphere only)
         if (alpha < 1.0) {
@@ -232,8 +237,8 @@ struct ConicMirror {
                 rho_max = std::max(rho_max, rho(ts));
         }
         // z(theta) is monotonic in cos(theta)
-        z_min = z(theta_max);
-        z_max = z(theta_min);
+        z_min = z_of_cos(std::cos(theta_max));
+        z_max = z_of_cos(std::cos(theta_min));
     }
 
     /**
@@ -323,8 +328,8 @@ struct ConicMirror {
             w[i] = 2.0 / ((1.0 - z * z) * dp * dp);
         }
         auto f = [&](double t) {
-            double c = std::cos(t), s = std::sin(t), q = 1.0 / (1.0 - alpha * c);
-            double r = q, dr_ = -alpha * s * q * q;
+            double s = std::sin(t);
+            auto [r, dr_] = polar_radius(std::cos(t), s, alpha);
             return r * s * std::sqrt(r * r + dr_ * dr_);
         };
         // Panel ends: 8 equal panels, and the angles where q doubles (q grows
