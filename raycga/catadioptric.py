@@ -248,6 +248,39 @@ class MirrorFrame:
         d = np.asarray(d, dtype=np.float64) @ self.to_world[:3, :3].T
         return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
+    def _init_frame(self):
+        """Sets ``to_world`` (the inverse of ``to_local``) and the local units
+        per world unit, ``_local_scale``, from ``to_local``."""
+        self.to_world = np.linalg.inv(self.to_local)
+        self._local_scale = float(np.cbrt(abs(np.linalg.det(self.to_local[:3, :3]))))
+
+    # the image and the mirror patch (models with ``resolution``, ``theta_min``
+    # and ``theta_max``)
+    def pixel_centers(self):
+        """Pixel centres, shape (H, W, 2), as ``(u, v)`` = ``(col+0.5, row+0.5)``."""
+        W, H = self.resolution
+        uu, vv = np.meshgrid(np.arange(W) + 0.5, np.arange(H) + 0.5)
+        return np.stack([uu, vv], axis=-1)
+
+    def in_image(self, px):
+        """True where continuous pixel coordinates are inside the image."""
+        px = np.asarray(px, dtype=np.float64)
+        W, H = self.resolution
+        return ((px[..., 0] >= 0) & (px[..., 0] <= W) & (px[..., 1] >= 0) & (px[..., 1] <= H))
+
+    def theta_of_direction(self, u):
+        """Angle of (local) directions or points from local ``+z``, degrees
+        (NaN for the zero vector)."""
+        u = np.asarray(u, dtype=np.float64)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            c = u[..., 2] / np.linalg.norm(u, axis=-1)
+        return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
+
+    def in_mirror_direction(self, u):
+        """True where the direction's theta is inside the mirror patch."""
+        t = self.theta_of_direction(u)
+        return (t >= self.theta_min) & (t <= self.theta_max)
+
 
 @dataclass
 class ParaCatadioptricCamera(MirrorFrame):
@@ -303,9 +336,7 @@ class ParaCatadioptricCamera(MirrorFrame):
             raise ValueError("A must be a similarity (uniform scale, rotation/flip)")
         self._scale = s
         self._Ainv = np.linalg.inv(np.vstack([self.A, [0.0, 0.0, 1.0]]))
-        self.to_world = np.linalg.inv(self.to_local)
-        R = self.to_local[:3, :3]
-        self._local_scale = np.cbrt(abs(np.linalg.det(R)))
+        self._init_frame()
 
     # ------------------------------------------------------------------ builders
     @classmethod
@@ -337,13 +368,6 @@ class ParaCatadioptricCamera(MirrorFrame):
         return cls(ell, theta_min, theta_max,
                    np.eye(4) if to_local is None else to_local, A, (W, H))
 
-    def unified(self):
-        """The same camera in the unified (cv2.omnidir) model, ``xi = 1``:
-        :meth:`raycga.omnidir.UnifiedCamera.from_para`."""
-        from raycga.omnidir import UnifiedCamera
-
-        return UnifiedCamera.from_para(self)
-
     # ------------------------------------------------------------------ basic maps
     @property
     def scale_px(self):
@@ -359,12 +383,6 @@ class ParaCatadioptricCamera(MirrorFrame):
         """Continuous pixel ``(u, v)`` -> local plane ``(x, y)``."""
         px = np.asarray(px, dtype=np.float64)
         return px @ self._Ainv[:2, :2].T + self._Ainv[:2, 2]
-
-    def pixel_centers(self):
-        """Pixel centres, shape (H, W, 2), as ``(u, v)`` = ``(col+0.5, row+0.5)``."""
-        W, H = self.resolution
-        uu, vv = np.meshgrid(np.arange(W) + 0.5, np.arange(H) + 0.5)
-        return np.stack([uu, vv], axis=-1)
 
     def rim_radii_px(self):
         """Image radii (pixels) of the mirror boundary ``(rho(theta_max), rho(theta_min))``.
@@ -393,23 +411,6 @@ class ParaCatadioptricCamera(MirrorFrame):
         xy = self.pixel_to_local(px)
         q = np.sum(xy * xy, axis=-1)
         return self.scale_px * (q + self.ell ** 2) / (2.0 * self.ell)
-
-    def theta_of_direction(self, u):
-        """Angle from local +z in degrees."""
-        u = np.asarray(u, dtype=np.float64)
-        c = u[..., 2] / np.linalg.norm(u, axis=-1)
-        return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
-
-    def in_mirror_direction(self, u):
-        """True where the direction's theta is inside the mirror patch."""
-        t = self.theta_of_direction(u)
-        return (t >= self.theta_min) & (t <= self.theta_max)
-
-    def in_image(self, px):
-        """True where continuous pixel coordinates are inside the image."""
-        px = np.asarray(px, dtype=np.float64)
-        W, H = self.resolution
-        return ((px[..., 0] >= 0) & (px[..., 0] <= W) & (px[..., 1] >= 0) & (px[..., 1] <= H))
 
     # ------------------------------------------------------------------ projection
     def project(self, points_world):

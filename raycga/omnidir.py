@@ -143,7 +143,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .catadioptric import LineArc, MirrorFrame
+from .catadioptric import LineArc, MirrorFrame, _runs
 
 __all__ = [
     "UnifiedCamera",
@@ -351,12 +351,6 @@ class ConicLineImage(LineArc):
             raise ValueError("ConicLineImage has no camera attached")
         return self.camera.direction_to_pixel(self.directions(psi))
 
-    def tangents(self, psi):
-        """Pixel velocity ``d px / d psi`` along the arc (shape ``(..., 2)``)."""
-        psi = np.asarray(psi, dtype=np.float64)
-        dg = -np.sin(psi)[..., None] * self.e_a + np.cos(psi)[..., None] * self.e_b
-        return self.camera.pixel_derivative(self.directions(psi), dg)
-
 
 # ----------------------------------------------------------------------------
 # the camera
@@ -449,8 +443,7 @@ class UnifiedCamera(MirrorFrame):
             if not (self.alpha >= 0 and self.ell > 0):
                 raise ValueError("need alpha >= 0 and ell > 0")
         self._Kinv = np.linalg.inv(K)
-        self.to_world = np.linalg.inv(self.to_local)
-        self._local_scale = float(np.cbrt(np.linalg.det(self.to_local[:3, :3])))
+        self._init_frame()
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -714,24 +707,6 @@ class UnifiedCamera(MirrorFrame):
         return self.principal_point
 
     # ------------------------------------------------------------------ frames
-    def pixel_centers(self):
-        """Pixel centres, shape (H, W, 2), as ``(col + 0.5, row + 0.5)``."""
-        W, H = self.resolution
-        uu, vv = np.meshgrid(np.arange(W) + 0.5, np.arange(H) + 0.5)
-        return np.stack([uu, vv], axis=-1)
-
-    def in_image(self, px):
-        """True where continuous pixel coordinates are inside the image."""
-        px = np.asarray(px, dtype=np.float64)
-        W, H = self.resolution
-        return (px[..., 0] >= 0) & (px[..., 0] <= W) & (px[..., 1] >= 0) & (px[..., 1] <= H)
-
-    def theta_of_direction(self, u):
-        """Angle of (local) directions from local ``+z``, degrees."""
-        u = np.asarray(u, dtype=np.float64)
-        c = u[..., 2] / np.linalg.norm(u, axis=-1)
-        return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
-
     def in_view_direction(self, u):
         """True for viewing directions inside ``[theta_min, theta_max]``, in
         the model's domain and (convex rigs) on the mirror sheet.
@@ -1092,8 +1067,7 @@ class UnifiedCamera(MirrorFrame):
             ok = (self.in_view_direction(g) & self.in_image(px)
                   & self.depth_ok(g, np.linalg.norm(pts, axis=-1))
                   & np.all(np.isfinite(px), axis=-1))
-        d = np.diff(np.concatenate([[0], ok.astype(np.int8), [0]]))
-        runs = list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist()))
+        runs = _runs(ok)
         li.visible = [(float(psi[i]), float(psi[j - 1])) for i, j in runs if j - i >= 2]
         li.polyline = [px[i:j] for i, j in runs if j - i >= 2]
         return li

@@ -352,8 +352,7 @@ class TracedRig(MirrorFrame):
                                 else np.asarray(camera_position, dtype=np.float64))
         self.theta_min, self.theta_max = float(theta_min), float(theta_max)
         self.to_local = _to_local(to_world)
-        self.to_world = np.linalg.inv(self.to_local)
-        self._local_scale = float(np.cbrt(np.linalg.det(self.to_local[:3, :3])))
+        self._init_frame()
         # camera frame -> local (columns: camera axes in local coordinates)
         self._C = (np.diag([1.0, float(self.look), float(self.look)]) if R_cam is None
                    else np.asarray(R_cam, dtype=np.float64).T)
@@ -405,12 +404,6 @@ class TracedRig(MirrorFrame):
 
         return on_sheet(lo), on_sheet(hi)
 
-    def _in_patch(self, p):
-        r = np.linalg.norm(p, axis=-1)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            th = np.degrees(np.arccos(np.clip(p[..., 2] / r, -1.0, 1.0)))
-        return (th >= self.theta_min) & (th <= self.theta_max)
-
     def trace(self, px):
         """Mirror hit ``p`` (local), reflected unit direction and mask for pixels."""
         o, d = self.camera_rays(px)
@@ -424,12 +417,12 @@ class TracedRig(MirrorFrame):
             nrm = p / r[..., None] - a * np.array([0.0, 0.0, 1.0])
             nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
         refl = d - 2.0 * np.sum(d * nrm, axis=-1, keepdims=True) * nrm
-        mask = hit & self._in_patch(p)
+        mask = hit & self.in_mirror_direction(p)
         # a reflected ray that meets the patch again is blocked by it
         eps = 1e-9 * max(self.ell, float(np.nanmax(np.abs(np.where(hit[..., None], p, 0.0)),
                                                     initial=0.0)))
         (q1, h1), (q2, h2) = self._hits(np.where(hit[..., None], p, 0.0), refl, eps)
-        mask &= ~((h1 & self._in_patch(q1)) | (h2 & self._in_patch(q2)))
+        mask &= ~((h1 & self.in_mirror_direction(q1)) | (h2 & self.in_mirror_direction(q2)))
         p = np.where(hit[..., None], p, np.nan)
         refl = np.where(hit[..., None], refl, np.nan)
         return p, refl, mask

@@ -267,7 +267,7 @@ class _Geom:
         """Conformal scale (px / rad) at (psi, delta): scale * ell / (1 - u_z)."""
         psi = np.asarray(psi, dtype=np.float64)
         delta = np.zeros_like(psi) if delta is None else np.asarray(delta, dtype=np.float64)
-        u = np.cos(delta)[..., None] * self.li.directions(psi) + np.sin(delta)[..., None] * self.n
+        u = self.direction(psi, delta)
         return self.cam.scale_px * self.cam.ell / (1.0 - u[..., 2])
 
     # the conformal map has one scale along and across the arc
@@ -280,8 +280,7 @@ class _Geom:
                 + np.sin(delta)[..., None] * self.n)
 
     def pixel(self, psi, delta):
-        u = (np.cos(delta)[..., None] * self.li.directions(psi)
-             + np.sin(delta)[..., None] * self.n)
+        u = self.direction(psi, delta)
         return self.cam.local_to_pixel(direction_to_stereo(u, self.cam.ell)), u
 
 
@@ -310,8 +309,6 @@ class _UGeom(_Geom):
         jp, jd = self._jac(psi, delta)
         det = np.abs(jp[..., 0] * jd[..., 1] - jp[..., 1] * jd[..., 0])
         return det / np.hypot(jp[..., 0], jp[..., 1])
-
-    lam = lam_across
 
     def pixel(self, psi, delta):
         u = self.direction(psi, delta)
@@ -617,12 +614,13 @@ def _fit_conic(pts, at=None):
     True
     """
     pts = np.asarray(pts, dtype=np.float64)
+    failed = None if at is None else (None, None)
     if pts.shape[0] < 6:
-        return None
+        return failed
     mu = pts.mean(axis=0)
     sc = np.sqrt(np.mean(np.sum((pts - mu) ** 2, axis=1)) / 2.0)
     if not sc > 0:
-        return None
+        return failed
     xn = (pts - mu) / sc
     x, y = xn[:, 0], xn[:, 1]
     D = np.stack([x * x, x * y, y * y, x, y, np.ones_like(x)], axis=1)
@@ -643,7 +641,7 @@ def _fit_conic(pts, at=None):
     T = np.array([[1 / sc, 0, -mu[0] / sc], [0, 1 / sc, -mu[1] / sc], [0, 0, 1.0]])
     C = T.T @ Cn @ T
     if not np.all(np.isfinite(C)):
-        return None if at is None else (None, None)
+        return failed
     C = C / np.linalg.norm(C)
     if at is None:
         return C
@@ -823,7 +821,7 @@ def validate_line_images(image, camera, lines, *,
         hw_c = g.half_width(psi_c)
         lam_c = g.lam_along(psi_c)
         lam_med = float(np.median(lam_c))
-        hpx_med = float(np.median(hw_c * (g.lam_across(psi_c) if unified else lam_c)))
+        hpx_med = float(np.median(hw_c * g.lam_across(psi_c)))
         trim_px = end_trim_px if end_trim_px is not None else 6 * hpx_med + gate_margin_px + bin_px
         dpsi = bin_px / lam_med
         runs = []                                   # (first psi, n bins, first bin index)

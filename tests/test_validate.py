@@ -366,3 +366,17 @@ def test_conic_shape_standard_error_is_calibrated():
     res = validate_line_images(img + rng.normal(0.0, 0.15, img.shape), cam, lines,
                                max_se_fraction=0.05)
     assert all(not r.shape_judged and "standard error" in r.reason for r in res)
+
+
+def test_conic_fit_too_few_or_coincident_points():
+    """The conic fit reports failure in the shape its caller unpacks: None
+    without ``at``, (None, None) with it (fewer than 6 points; all coincident)."""
+    from raycga.validate import _fit_conic
+    at = np.zeros((3, 2))
+    t = np.linspace(0.0, 1.0, 5)
+    few = np.c_[np.cos(t), np.sin(t)]
+    same = np.ones((8, 2))
+    assert _fit_conic(few) is None
+    assert _fit_conic(few, at=at) == (None, None)
+    assert _fit_conic(same) is None
+    assert _fit_conic(same, at=at) == (None, None)
