@@ -65,20 +65,27 @@ def _scene_params(pairs):
     return out
 
 
-def _add_render_options(p: argparse.ArgumentParser) -> None:
+def _add_scene_options(p: argparse.ArgumentParser) -> None:
+    """--resolution, --variant and -D of the commands that load a scene."""
     from .render import DEFAULT_VARIANT
 
-    p.add_argument("--spp", type=_positive_int, help="samples per pixel (default: the scene's)")
     p.add_argument("--resolution", type=_resolution, metavar="WxH",
                    help="film resolution (default: the scene's)")
     p.add_argument("--variant", default=DEFAULT_VARIANT,
                    help=f"Mitsuba variant (default: {DEFAULT_VARIANT})")
     p.add_argument("-D", dest="params", action="append", metavar="NAME=VALUE",
                    help="scene parameter ($NAME in the XML), repeatable")
+
+
+def _add_render_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--spp", type=_positive_int, help="samples per pixel (default: the scene's)")
+    _add_scene_options(p)
     p.add_argument("--quiet", action="store_true", help="no progress output")
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .render import DEFAULT_VARIANT
+
     ap = argparse.ArgumentParser(prog="raycga", description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
 
@@ -117,7 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--scenes", default=None, help="folder of the demo scenes (default: the repo's scenes/)")
     d.add_argument("--spp", type=_positive_int, default=256, help="samples per pixel (default 256)")
     d.add_argument("--resolution", type=_resolution, default=(1024, 1024), metavar="WxH")
-    d.add_argument("--variant", default="llvm_ad_rgb")
+    d.add_argument("--variant", default=DEFAULT_VARIANT)
 
     sub.add_parser("plugin-dir", help="print the folder to pass to 'mitsuba -a'")
 
@@ -126,11 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "multi-layer EXR")
     g.add_argument("scene", help="Mitsuba XML scene whose first sensor is 'catadioptric'")
     g.add_argument("-o", "--output", required=True, help="output .exr")
-    g.add_argument("--resolution", type=_resolution, metavar="WxH",
-                   help="film resolution (default: the scene's)")
-    g.add_argument("--variant", default="llvm_ad_rgb")
-    g.add_argument("-D", dest="params", action="append", metavar="NAME=VALUE",
-                   help="scene parameter ($NAME in the XML), repeatable")
+    _add_scene_options(g)
 
     from .motion import SCHEMES
 
@@ -150,7 +153,7 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--spp", type=_positive_int, default=32, help="samples per pixel (default 32)")
     f.add_argument("--resolution", type=_resolution, default=(480, 400), metavar="WxH",
                    help="size of each panel (default 480x400)")
-    f.add_argument("--variant", default="llvm_ad_rgb")
+    f.add_argument("--variant", default=DEFAULT_VARIANT)
     f.add_argument("--quiet", action="store_true", help="no progress output")
     return ap
 

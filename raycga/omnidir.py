@@ -143,6 +143,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import rigs
 from .catadioptric import LineArc, MirrorFrame, _runs
 
 __all__ = [
@@ -196,7 +197,7 @@ def second_focus(alpha, ell):
     alpha, ell = float(alpha), float(ell)
     if alpha == 1.0:
         return math.inf
-    return 2.0 * alpha * ell / (1.0 - alpha * alpha)
+    return float(rigs.second_focus(alpha, ell)[2])
 
 
 def semi_latus_rectum_from_foci(alpha, focal_distance):
@@ -595,7 +596,7 @@ class UnifiedCamera(MirrorFrame):
                              "along -z at the mirror around the near vertex only")
         W, H = int(resolution[0]), int(resolution[1])
         if sigma > 0:
-            asym = math.degrees(math.acos(1.0 / alpha))
+            asym = rigs.theta_limit(alpha)
             if theta_min is None:
                 theta_min = min(asym + 5.0, 0.5 * (asym + theta_max))
             if theta_min <= asym:

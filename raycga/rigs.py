@@ -67,7 +67,7 @@ __all__ = [
 def default_theta_min(alpha: float) -> float:
     """The plugins' default theta_min (degrees): a quarter of the way from the
     limit acos(1/alpha) (0 for alpha <= 1) to 180 (ConicMirror::default_theta_min_deg)."""
-    limit = math.degrees(math.acos(1.0 / alpha)) if alpha >= 1.0 else 0.0
+    limit = theta_limit(alpha)
     return limit + 0.25 * (180.0 - limit)
 
 

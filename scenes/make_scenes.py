@@ -32,14 +32,16 @@ in its transform) at ``0, 0, -$scale`` or ``0, 0, $scale``; their near clip,
 """
 from __future__ import annotations
 
+import functools
 import importlib.util
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 
 
+@functools.lru_cache(maxsize=None)
 def _rigs():
-    """raycga/rigs.py (numpy only), loaded without the package (no Mitsuba)."""
+    """raycga/rigs.py (numpy only), loaded once without the package (no Mitsuba)."""
     spec = importlib.util.spec_from_file_location("_raycga_rigs",
                                                   HERE.parent / "raycga" / "rigs.py")
     mod = importlib.util.module_from_spec(spec)
@@ -220,7 +222,7 @@ def _conic_params(alpha: float, ell: float, theta_min: float, indent: str = "   
 
 def focal_exact_rig(name: str, rig) -> str:
     alpha, ell, theta_min = rig
-    f2 = 2.0 * alpha * ell / (1.0 - alpha * alpha)
+    f2 = float(_rigs().second_focus(alpha, ell)[2])
     where = "below the mirror, looking up (+z)" if f2 < 0 else "above the bowl, looking down (-z)"
     return HEADER + f'''    <!-- The {name} rig as one sensor: a perspective camera at the second
          focus (0, 0, {f2:.15g}) {where}, and the analytic mirror;
@@ -239,7 +241,7 @@ def focal_exact_rig(name: str, rig) -> str:
 
 def focal_shape_rig(name: str, rig) -> str:
     alpha, ell, theta_min = rig
-    f2 = 2.0 * alpha * ell / (1.0 - alpha * alpha)
+    f2 = float(_rigs().second_focus(alpha, ell)[2])
     assert abs(abs(f2) - 1.0) < 1e-12
     fov = _rigs().default_fov(alpha, ell, theta_min, 180.0, (0.0, 0.0, f2))
     kind = "hyperboloid" if alpha > 1.0 else "spheroid"
