@@ -55,8 +55,11 @@ import numpy as np
 
 from .cga.algebra import Multivector
 from .cga.conformal import G41, up, down
-from .cga.rotors import (apply_to_points, bivector, bivector_parts, rotation, rotor_exp,
-                         rotor_log, translation)
+from .cga.rotors import apply_to_points, bivector_parts, rotation, translation
+from .motion import _check_lam as _motion_check_lam
+from .motion import _exp7
+from .motion import generators as _generators
+from .motion import key_rotors as _key_rotors
 
 __all__ = [
     "box_corners", "trilinear_weights", "shepard_weights", "twist_about", "RotorDeformer",
@@ -181,13 +184,9 @@ def key_generators(key_rotors=None, generators=None) -> np.ndarray:
     else:
         if key_rotors is None:
             raise ValueError("give key rotors or key generators")
-        from .motion import key_rotors as _key_rotors
-
         if isinstance(key_rotors, Multivector) and key_rotors.data.ndim == 1:
             key_rotors = [key_rotors]
-        R = _key_rotors(key_rotors)
-        s, t, w = bivector_parts(rotor_log(R, shortest=True))
-        g = np.concatenate([s, t, w[..., None]], -1)
+        g = _generators(_key_rotors(key_rotors))
     if not np.all(np.isfinite(g)):
         raise ValueError("key generators must be finite")
     return g
@@ -375,6 +374,7 @@ class RotorDeformer:
         self._pool = ThreadPoolExecutor(len(self._chunks)) if len(self._chunks) > 1 else None
         self._key_data = None
         self._G = None
+        self._Gd = None
 
     def set_keys(self, key_rotors=None, generators=None) -> np.ndarray:
         """Set the key rotors (or generators); returns the per-vertex generators (7, V)."""
@@ -417,11 +417,6 @@ class RotorDeformer:
             raise ValueError("no key rotors set")
         return self._G
 
-    def generators(self, key_rotors=None, lam: float = 1.0, generators=None) -> np.ndarray:
-        """Per-vertex generators ``(7, V)``: ``lam sum_j w_j ell(R_j)``."""
-        lam = _check_lam(lam)
-        return lam * self._current(key_rotors, generators)
-
     def __call__(self, key_rotors=None, lam: float = 1.0, generators=None) -> np.ndarray:
         """Deformed vertex positions ``(V, 3)`` (see the module docstring)."""
         lam = _check_lam(lam)
@@ -451,7 +446,7 @@ class RotorDeformer:
 
         if self._dj is None:
             self._dj = [Float64(np.ascontiguousarray(r)) for r in self._XT]
-        if getattr(self, "_Gd", None) is None:
+        if self._Gd is None:
             self._Gd = [Float64(np.ascontiguousarray(r)) for r in G[:6]]
         # lam as an opaque variable: one compiled kernel for every lam
         r = _rigid_kernel_dr(self._Gd, self._dj, dr.opaque(Float64, lam))
@@ -472,15 +467,12 @@ class RotorDeformer:
 
 
 def _check_lam(lam) -> float:
-    lam = float(lam)
-    if not (0.0 <= lam <= 1.0):
-        raise ValueError(f"lam = {lam:g} is outside [0, 1]")
-    return lam
+    return float(_motion_check_lam(lam, 0.0, 1.0))
 
 
 def _general_path(x: np.ndarray, G: np.ndarray) -> np.ndarray:
     """Any generators (with dilation): vertex rotors and their 5x5 matrices."""
-    R = rotor_exp(bivector(s=G[0:3].T, t=G[3:6].T, omega=G[6]))
+    R = _exp7(G.T)
     out = np.empty_like(x)
     step = 8192
     for a in range(0, x.shape[0], step):
@@ -511,7 +503,7 @@ def deform_reference(vertices, weights, key_rotors=None, lam: float = 1.0,
     lam = _check_lam(lam)
     g = key_generators(key_rotors, generators)
     G = lam * (w @ g)
-    R = rotor_exp(bivector(s=G[:, 0:3], t=G[:, 3:6], omega=G[:, 6]))
+    R = _exp7(G)
     X = up(x)
     Y = G41.product(G41.product(R.data, X.data, sparse=False),
                     R.data * G41.reverse_signs, sparse=False)

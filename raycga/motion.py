@@ -80,6 +80,7 @@ from .cga.rotors import (apply_to_points, bivector, bivector_parts, dilation, ro
                          rotor_from_matrix, rotor_log, rotor_to_quaternion,
                          quaternion_to_rotor)
 from .cga.rotors import translation as _translation
+from .cga.rotors import _E1234, _E1235, _EI4, _EI5
 
 __all__ = [
     "SCHEMES", "key_rotors", "key_times", "lerp", "quadratic_bivector", "unwrap_generators",
@@ -91,9 +92,6 @@ SCHEMES = ("linear", "quadratic", "cubic", "bezier")
 
 _SQ = G41.square_signs          # <e_i ~e_i>_0 per blade: <A ~B>_0 = sum a_i b_i sq_i
 _ODD = (G41.grades % 2) == 1
-_EI4 = [G41.index(f"e{i}4") for i in (1, 2, 3)]
-_EI5 = [G41.index(f"e{i}5") for i in (1, 2, 3)]
-_E1234, _E1235 = G41.index("e1234"), G41.index("e1235")
 
 
 # ---------------------------------------------------------------- key poses
@@ -405,9 +403,7 @@ def lerp(R1: Multivector, R2: Multivector, lam) -> Multivector:
     ...
     ValueError: lam = 1.5 is outside [0, 1]
     """
-    lam = _check_lam(lam, 0.0, 1.0)
-    B = rotor_log(R2 * R1.reverse(), shortest=True)
-    return rotor_exp(B * lam) * R1
+    return _lerp_unchecked(R1, R2, _check_lam(lam, 0.0, 1.0))
 
 
 def quadratic_bivector(B1, B2, B3, lam):
@@ -544,7 +540,6 @@ class Interpolant:
             R = self._de_casteljau(i, lam)
         return Multivector(G41, R.data.reshape(shape + (32,)))
 
-    rotors = __call__
 
     def _de_casteljau(self, i, lam):
         P = [Multivector(G41, self._ctrl[i, j]) for j in range(4)]
