@@ -242,89 +242,71 @@ def frame_times(times, frames: int) -> np.ndarray:
     """``frames`` equally spaced times from the first key time to the last."""
     if frames < 1:
         raise ValueError(f"frames must be >= 1, got {frames}")
-    if frames == 1:
-        return np.array([times[0]])
     return np.linspace(times[0], times[-1], frames)
 
 
 def camera_model(sensor) -> dict:
-    """The catadioptric rig's camera model (intrinsics and conventions) as a dict."""
+    """The catadioptric rig's camera model (intrinsics and conventions) as a dict.
+
+    The orthographic para-catadioptric rig carries its projection in closed
+    form; a rig with a perspective camera (hyper-catadioptric, ellipsoidal, or
+    non-central) carries its parameters, and the projection of every frame is
+    its ``frame_NNNN.omnidir.json`` (central rigs only)."""
     import mitsuba as mi
 
     if sensor.class_name() != "CatadioptricCamera":
         raise ValueError(f"the scene's sensor is '{sensor.class_name()}', not a 'catadioptric' "
                          "rig (raycga animate moves the catadioptric sensor)")
     p = mi.traverse(sensor)
-    if "width" not in p:
-        return _perspective_camera_model(sensor, p)
-    film = sensor.film()
-    W, H = (int(v) for v in film.size())
+    W, H = (int(v) for v in sensor.film().size())
     alpha = float(p["eccentricity"])
     ell = float(p["semi_latus_rectum"])
-    width = float(p["width"])
     base = np.array(p["to_world"].matrix, dtype=np.float64).reshape(4, 4)
     s_rig = float(np.cbrt(np.linalg.det(base[:3, :3])))
-    s = W / width
+    if "width" in p:                       # the orthographic camera
+        width = float(p["width"])
+        s = W / width
+        model = "para-catadioptric" if abs(alpha - 1.0) < 1e-7 else "catadioptric-conic"
+        camera = {"width_local": width}
+        image = {"pixel_from_plane": [[s, 0.0, W / 2.0], [0.0, s, H / 2.0]]}
+        frame = ("origin at the mirror focus (the single effective viewpoint); +z the "
+                 "mirror axis from the vertex through the focus (the orthographic "
+                 "camera looks along +z, the image centre sees -z); image column u "
+                 "grows with +x, row v with +y")
+        projection = ("p_cam = R^T (p_world - t) / (rig_scale * frame scale) with (R, t) the "
+                      "TUM pose; d = p_cam / |p_cam|; paraboloid (eccentricity 1): "
+                      "(x, y) = semi_latus_rectum * (d_x, d_y) / (1 - d_z), "
+                      "(u, v) = pixel_from_plane @ (x, y, 1); seen where the angle of d from "
+                      "+z is in [theta_min_deg, theta_max_deg]")
+    else:                                  # a perspective camera
+        model = ("hyper-catadioptric" if alpha > 1.0 else "ellipsoidal" if alpha > 0.0
+                 else "spherical (non-central)")
+        camera = {"fov_deg": float(p["fov"]),
+                  "camera_position_local": [float(v) for v in
+                                            np.array(p["camera_position"]).ravel()]}
+        image = {}
+        frame = ("the mirror frame: origin at the mirror focus (the single effective "
+                 "viewpoint of a central rig), +z the mirror axis; the pinhole sits at "
+                 "camera_position_local and looks along the axis towards the focus")
+        projection = ("frame_NNNN.omnidir.json: the unified camera model of each frame in "
+                      "the convention of cv2.omnidir.projectPoints (K, xi, D, rvec, tvec; "
+                      "OpenCV pixel centres at integers); absent for a non-central rig")
     return {
         "format": "raycga-catadioptric-rig/1",
-        "model": "para-catadioptric" if abs(alpha - 1.0) < 1e-7 else "catadioptric-conic",
+        "model": model,
         "eccentricity": alpha,
         "semi_latus_rectum": ell,
         "rig_scale": s_rig,
         "semi_latus_rectum_world": ell * s_rig,
         "theta_min_deg": float(p["theta_min"]),
         "theta_max_deg": float(p["theta_max"]),
-        "width_local": width,
+        **camera,
         "resolution": [W, H],
-        "pixel_from_plane": [[s, 0.0, W / 2.0], [0.0, s, H / 2.0]],
-        "camera_frame": ("origin at the mirror focus (the single effective viewpoint); +z the "
-                         "mirror axis from the vertex through the focus (the orthographic "
-                         "camera looks along +z, the image centre sees -z); image column u "
-                         "grows with +x, row v with +y"),
+        **image,
+        "camera_frame": frame,
         "pixel_convention": ("continuous (u, v) = (column, row); the top-left corner of pixel "
                              "(0, 0) is (0, 0), pixel centres are at i + 0.5"),
-        "projection": ("p_cam = R^T (p_world - t) / (rig_scale * frame scale) with (R, t) the "
-                       "TUM pose; d = p_cam / |p_cam|; paraboloid (eccentricity 1): "
-                       "(x, y) = semi_latus_rectum * (d_x, d_y) / (1 - d_z), "
-                       "(u, v) = pixel_from_plane @ (x, y, 1); seen where the angle of d from "
-                       "+z is in [theta_min_deg, theta_max_deg]"),
-        "pose_file": "groundtruth.txt",
-        "pose_convention": ("TUM RGB-D 'timestamp tx ty tz qx qy qz qw': world-from-camera, "
-                            "p_world = R(q) p_cam + t (times the scale), Hamilton unit "
-                            "quaternion with the scalar last, world units of the scene"),
-    }
-
-
-def _perspective_camera_model(sensor, p) -> dict:
-    """camera.json of a rig with a perspective camera (hyper-catadioptric, ellipsoidal,
-    or non-central): the rig's parameters and conventions; the projection of every
-    frame is its ``frame_NNNN.omnidir.json`` (central rigs only)."""
-    W, H = (int(v) for v in sensor.film().size())
-    alpha = float(p["eccentricity"])
-    base = np.array(p["to_world"].matrix, dtype=np.float64).reshape(4, 4)
-    s_rig = float(np.cbrt(np.linalg.det(base[:3, :3])))
-    kind = ("hyper-catadioptric" if alpha > 1.0 else "ellipsoidal" if alpha > 0.0
-            else "spherical (non-central)")
-    return {
-        "format": "raycga-catadioptric-rig/1",
-        "model": kind,
-        "eccentricity": alpha,
-        "semi_latus_rectum": float(p["semi_latus_rectum"]),
-        "rig_scale": s_rig,
-        "semi_latus_rectum_world": float(p["semi_latus_rectum"]) * s_rig,
-        "theta_min_deg": float(p["theta_min"]),
-        "theta_max_deg": float(p["theta_max"]),
-        "fov_deg": float(p["fov"]),
-        "camera_position_local": [float(v) for v in np.array(p["camera_position"]).ravel()],
-        "resolution": [W, H],
-        "camera_frame": ("the mirror frame: origin at the mirror focus (the single effective "
-                         "viewpoint of a central rig), +z the mirror axis; the pinhole sits at "
-                         "camera_position_local and looks along the axis towards the focus"),
-        "pixel_convention": ("continuous (u, v) = (column, row); the top-left corner of pixel "
-                             "(0, 0) is (0, 0), pixel centres are at i + 0.5"),
-        "projection": ("frame_NNNN.omnidir.json: the unified camera model of each frame in "
-                       "the convention of cv2.omnidir.projectPoints (K, xi, D, rvec, tvec; "
-                       "OpenCV pixel centres at integers); absent for a non-central rig"),
+        "projection": projection,
         "pose_file": "groundtruth.txt",
         "pose_convention": ("TUM RGB-D 'timestamp tx ty tz qx qy qz qw': world-from-camera, "
                             "p_world = R(q) p_cam + t (times the scale), Hamilton unit "
