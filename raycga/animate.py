@@ -69,7 +69,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .motion import SCHEMES, Interpolant, key_rotors, pose_components, pose_matrices
+from .motion import (SCHEMES, Interpolant, key_rotors, pose_components, pose_matrices,
+                     rotor_from_pose)
 
 __all__ = ["DEMO_KEYS", "load_keys", "parse_keys", "read_tum", "tum_lines", "frame_times",
            "camera_model", "render_trajectory"]
@@ -123,11 +124,9 @@ def parse_keys(data):
     poses = data["poses"]
     if len(poses) < 2:
         raise ValueError(f"interpolation needs at least 2 key poses, got {len(poses)}")
-    mats, times = [], []
+    rotors, times = [], []
     known = {"t", "matrix", "translation", "quaternion_wxyz", "quaternion_xyzw",
              "rotation_matrix", "axis", "angle_deg", "scale"}
-    from .motion import rotor_from_pose
-
     for i, p in enumerate(poses):
         if not isinstance(p, dict):
             raise ValueError(f"key pose {i} must be a JSON object")
@@ -139,7 +138,7 @@ def parse_keys(data):
             if set(p) - {"t", "matrix"}:
                 raise ValueError(f"key pose {i}: 'matrix' cannot be combined with other fields")
             try:
-                mats.append(pose_matrices(key_rotors(_vec(p, "matrix", 16, i)[None])[0]))
+                rotors.append(key_rotors(_vec(p, "matrix", 16, i).reshape(1, 4, 4))[0])
             except ValueError as e:
                 raise ValueError(f"key pose {i}: " + str(e).replace("pose matrix 0", "the matrix")
                                  ) from None
@@ -154,7 +153,7 @@ def parse_keys(data):
         elif rots == ["quaternion_xyzw"]:
             rot = _vec(p, "quaternion_xyzw", 4, i)[[3, 0, 1, 2]]
         elif rots == ["rotation_matrix"]:
-            rot = _vec(p, "rotation_matrix", 9, i)
+            rot = _vec(p, "rotation_matrix", 9, i).reshape(3, 3)
         elif rots == ["axis"]:
             if "angle_deg" not in p:
                 raise ValueError(f"key pose {i}: 'axis' needs 'angle_deg'")
@@ -172,12 +171,12 @@ def parse_keys(data):
             R = rotor_from_pose(rot, tr, sc)
         except ValueError as e:
             raise ValueError(f"key pose {i}: {e}") from None
-        mats.append(pose_matrices(R))
+        rotors.append(R)
     have = [t is not None for t in times]
     if any(have) and not all(have):
         raise ValueError("give 't' on every key pose or on none")
     times = np.array(times, dtype=float) if all(have) else None
-    return key_rotors(np.stack(mats)), times, scheme
+    return key_rotors(rotors), times, scheme
 
 
 def read_tum(path):
@@ -218,8 +217,6 @@ def load_keys(path):
             raise ValueError(f"{path}: {e}") from None
     t, c, q = read_tum(path)
     try:
-        from .motion import rotor_from_pose
-
         R = rotor_from_pose(q[:, [3, 0, 1, 2]], c)
         return key_rotors(R), t, None
     except ValueError as e:

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from raycga.animate import frame_times, load_keys, read_tum, tum_lines
+from raycga.animate import frame_times, load_keys, parse_keys, read_tum, tum_lines
 from raycga.cli import main
 from raycga.motion import Interpolant
 
@@ -313,3 +313,15 @@ def test_frame_sidecars_agree_with_the_tum_poses(sequence):
         px, vis = pc.project(p_w)
         cv = opencv_project(p_w[vis], side) + 0.5       # OpenCV: pixel centres at integers
         np.testing.assert_allclose(cv, px[vis], atol=2e-3)
+
+
+def test_flat_matrices_are_accepted():
+    """'matrix' and 'rotation_matrix' may be given flat (16 and 9 numbers, row
+    major), as the parser's own checks admit, and mean the nested forms."""
+    c, s = np.cos(0.4), np.sin(0.4)
+    M = [[c, -s, 0, 0.2], [s, c, 0, -0.3], [0, 0, 1, 0.1], [0, 0, 0, 1]]
+    Q = [[1, 0, 0], [0, c, -s], [0, s, c]]
+    nested = parse_keys({"poses": [{"matrix": M}, {"rotation_matrix": Q, "translation": [1, 2, 3]}]})
+    flat = parse_keys({"poses": [{"matrix": np.ravel(M).tolist()},
+                                 {"rotation_matrix": np.ravel(Q).tolist(), "translation": [1, 2, 3]}]})
+    np.testing.assert_allclose(flat[0].data, nested[0].data, atol=1e-15)
