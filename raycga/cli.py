@@ -210,7 +210,7 @@ def validate_scene(scene_path, *, exr=None, spp=None, resolution=None, variant="
     else:
         img = R.render(scene, spp=spp, progress=progress)
         if save:
-            R.write_render(scene, img, save)     # EXR, PNG preview, camera model
+            R.write_render(scene, img, save, camera=cam)   # EXR, PNG preview, camera model
     tol = V.Tolerances(**{k: v for k, v in (tolerances or {}).items()})
     results = V.validate_line_images(img, cam, [(l.p0, l.p1, l.radius) for l in lines],
                                      max_radius_px=max_radius, tolerances=tol,

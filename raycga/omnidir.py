@@ -1298,10 +1298,12 @@ def sidecar_path(render_path):
     return p.with_name(p.stem + ".omnidir.json")
 
 
-def write_render_sidecar(scene, render_path, sensor_index=0):
+def write_render_sidecar(scene, render_path, sensor_index=0, camera=None):
     """Write the unified (cv2.omnidir) model of a loaded Mitsuba scene's rig
     next to its render (:func:`sidecar_path`), atomically.
 
+    ``camera`` is the rig's model if the caller has it already
+    (:func:`raycga.scene.camera` of the scene); otherwise it is built here.
     Returns the sidecar's path, or ``None`` (nothing written) when the scene is
     not a central catadioptric rig (:class:`raycga.scene.SceneError`, e.g. a
     non-central rig or a plain camera).
@@ -1309,10 +1311,12 @@ def write_render_sidecar(scene, render_path, sensor_index=0):
     from raycga import scene as S
     from raycga.catadioptric import ParaCatadioptricCamera
 
-    try:
-        cam = S.camera(scene, sensor_index)
-    except S.SceneError:
-        return None
+    cam = camera
+    if cam is None:
+        try:
+            cam = S.camera(scene, sensor_index)
+        except S.SceneError:
+            return None
     if isinstance(cam, ParaCatadioptricCamera):
         cam = UnifiedCamera.from_para(cam)
     out = sidecar_path(render_path)

@@ -160,17 +160,18 @@ def write_png(image: np.ndarray, path: str | os.PathLike) -> None:
     _atomic(Path(path), lambda tmp: png.write(tmp))
 
 
-def write_render(scene, image: np.ndarray, path: str | os.PathLike) -> list[Path]:
+def write_render(scene, image: np.ndarray, path: str | os.PathLike,
+                 camera=None) -> list[Path]:
     """Write a render as ``path`` (EXR), its PNG preview beside it and, for a
     central catadioptric rig, its unified camera model (``.omnidir.json``,
-    :func:`raycga.omnidir.write_render_sidecar`); each file atomically.
-    Returns the paths written."""
+    :func:`raycga.omnidir.write_render_sidecar`, which takes ``camera`` if the
+    caller has built it); each file atomically.  Returns the paths written."""
     from .omnidir import write_render_sidecar
 
     path = Path(path)
     write_exr(image, path)
     write_png(image, path.with_suffix(".png"))
-    side = write_render_sidecar(scene, path)
+    side = write_render_sidecar(scene, path, camera=camera)
     return [path, path.with_suffix(".png")] + ([side] if side is not None else [])
 
 
