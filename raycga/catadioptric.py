@@ -471,16 +471,22 @@ class ParaCatadioptricCamera(MirrorFrame):
         >>> o, d                  # the vertex, reflecting straight back down
         (array([[ 0. ,  0. , -0.5]]), array([[ 0.,  0., -1.]]))
         """
-        px = np.atleast_2d(np.asarray(px, dtype=np.float64))
-        xy = self.pixel_to_local(px)
-        u = stereo_to_direction(xy, self.ell)
-        q = np.sum(xy * xy, axis=-1)
-        p = np.concatenate([xy, ((q - self.ell ** 2) / (2 * self.ell))[:, None]], axis=-1)
+        p, u, mask = self.local_rays(np.atleast_2d(np.asarray(px, dtype=np.float64)))
         origin = self.local_to_world(p)
         direction = self.local_dir_to_world(u)
         if return_mask:
-            return origin, direction, self.in_mirror_direction(u)
+            return origin, direction, mask
         return origin, direction
+
+    def local_rays(self, px):
+        """``(origin, direction, mask)`` of pixels' reflected rays in the local
+        frame: the mirror point above the pixel, the direction from the focus
+        (stereographic), and whether it is in the mirror patch."""
+        xy = self.pixel_to_local(px)
+        u = stereo_to_direction(xy, self.ell)
+        q = np.sum(xy * xy, axis=-1)
+        p = np.concatenate([xy, ((q - self.ell ** 2) / (2 * self.ell))[..., None]], axis=-1)
+        return p, u, self.in_mirror_direction(u)
 
     # ------------------------------------------------------------------ line images
     def line_image(self, p0, p1, n_samples=None, degenerate_tol=1e-9):

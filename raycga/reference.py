@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from raycga.catadioptric import MirrorFrame, ParaCatadioptricCamera, stereo_to_direction
+from raycga.catadioptric import MirrorFrame
 
 __all__ = ["Cylinder", "render_reference", "ray_cylinder_radiance", "TracedRig"]
 
@@ -207,7 +207,7 @@ def render_reference(camera, cylinders, spp=4, *, jitter=False,
         for s0 in range(0, H * W, chunk):
             sl = slice(s0, min(s0 + chunk, H * W))
             pc = np.stack([cols[sl] + 0.5, rows[sl] + 0.5], axis=-1)
-            o, dvec, _ = _local_rays(camera, pc)
+            o, dvec, _ = camera.local_rays(pc)
             fp = getattr(camera, "ray_footprint", None)
             if fp is None:
                 lam = camera.scale_at_pixel(pc)          # px per radian
@@ -246,23 +246,11 @@ def render_reference(camera, cylinders, spp=4, *, jitter=False,
             jv = np.broadcast_to(sv, (ii.size, ns))
         pu = (cols[ii][:, None] + ju).ravel()
         pv = (rows[ii][:, None] + jv).ravel()
-        o, dvec, inm = _local_rays(camera, np.stack([pu, pv], axis=-1))
+        o, dvec, inm = camera.local_rays(np.stack([pu, pv], axis=-1))
         v = ray_cylinder_radiance(o, dvec, cl)
         v = np.where(inm, v, 0.0)
         out[ii] = v.reshape(ii.size, ns).mean(axis=1)
     return out.reshape(H, W).astype(dtype)
-
-
-def _local_rays(camera, px):
-    """Exact reflected rays (local frame) for pixel coordinates px (N, 2)."""
-    if not isinstance(camera, ParaCatadioptricCamera):
-        return camera.local_rays(px)
-    xy = camera.pixel_to_local(px)
-    ell = camera.ell
-    u = stereo_to_direction(xy, ell)
-    q = np.sum(xy * xy, axis=-1)
-    o = np.concatenate([xy, ((q - ell * ell) / (2 * ell))[:, None]], axis=-1)
-    return o, u, camera.in_mirror_direction(u)
 
 
 # ----------------------------------------------------------------------------
