@@ -42,6 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .rigs import as_matrix4
+
 __all__ = ["CHANNELS", "groundtruth", "write_groundtruth", "read_groundtruth"]
 
 #: The layers and their channels, in the order :func:`groundtruth` returns them.
@@ -101,7 +103,7 @@ def groundtruth(scene, sensor_index: int = 0) -> dict:
     cw, ch = (int(v) for v in film.crop_size())
     ox, oy = (int(v) for v in film.crop_offset())
     params = mi.traverse(sensor)
-    M = np.array(params["to_world"].matrix, dtype=np.float64).reshape(4, 4)
+    M = as_matrix4(params["to_world"])
     alpha = float(params["eccentricity"])
 
     jj, ii = np.mgrid[0:ch, 0:cw]

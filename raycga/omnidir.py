@@ -1188,8 +1188,7 @@ def camera_from_sensor_params(params, resolution, *, rtol=1e-6):
     alpha = float(get("eccentricity", 1.0))
     ell = float(get("semi_latus_rectum", 1.0))
     tmin, tmax = float(get("theta_min", 45.0)), float(get("theta_max", 180.0))
-    to_world = get("to_world", np.eye(4))
-    to_world = np.array(getattr(to_world, "matrix", to_world), dtype=np.float64).reshape(4, 4)
+    to_world = rigs.as_matrix4(get("to_world"))
     perspective = bool(get("perspective", False))
     try:
         if not perspective:

@@ -543,12 +543,12 @@ def _check_sensor(sensor):
 # ---------------------------------------------------------------- shape path
 
 
-def _matrix(to_world):
+def as_matrix4(to_world) -> np.ndarray:
+    """The 4x4 float64 matrix of a Mitsuba transform (its ``.matrix``), an
+    array, or ``None`` (the identity); a copy."""
     if to_world is None:
         return np.eye(4)
-    if isinstance(to_world, np.ndarray):
-        return to_world.astype(np.float64)
-    return np.array(to_world.matrix, dtype=np.float64).reshape(4, 4)
+    return np.array(getattr(to_world, "matrix", to_world), dtype=np.float64).reshape(4, 4)
 
 
 def shape_rig(sensor: dict, *, material: str = "none") -> dict:
@@ -570,7 +570,7 @@ def shape_rig(sensor: dict, *, material: str = "none") -> dict:
     tmin = float(sensor.get("theta_min", default_theta_min(a)))
     tmax = float(sensor.get("theta_max", 180.0))
     camera = sensor.get("camera", "orthographic" if a == 1.0 else "perspective")
-    M = _matrix(sensor.get("to_world"))
+    M = as_matrix4(sensor.get("to_world"))
     s = float(np.cbrt(np.linalg.det(M[:3, :3])))
     R = M[:3, :3] / s
     film = dict(sensor["film"])

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .rigs import as_matrix4
+
 
 class SceneError(ValueError):
     """The scene is not a rig that raycga can validate (the message says why)."""
@@ -38,10 +40,6 @@ class Line:
     radius: float
 
 
-def _matrix(t) -> np.ndarray:
-    return np.array(t.matrix, dtype=np.float64).reshape(4, 4)
-
-
 def lines(scene) -> list[Line]:
     """The emissive cylinders of a loaded Mitsuba scene, in world space."""
     import mitsuba as mi
@@ -50,7 +48,7 @@ def lines(scene) -> list[Line]:
     for i, shape in enumerate(scene.shapes()):
         if shape.class_name() != "Cylinder" or shape.emitter() is None:
             continue
-        M = _matrix(mi.traverse(shape)["to_world"])
+        M = as_matrix4(mi.traverse(shape)["to_world"])
         p0 = M[:3, 3].copy()
         p1 = M[:3, 2] + M[:3, 3]
         radius = float(np.linalg.norm(M[:3, 0]))
@@ -162,7 +160,7 @@ def _sensor_params(params) -> dict:
     if "camera_position" in keys:
         out["camera_position"] = np.array([_f32_decimal(v) for v in
                                            np.array(params["camera_position"], dtype=np.float64).ravel()])
-    out["to_world"] = _clean_similarity(_matrix(params["to_world"]))
+    out["to_world"] = _clean_similarity(as_matrix4(params["to_world"]))
     return out
 
 
@@ -217,7 +215,7 @@ def camera(scene, sensor_index: int = 0):
                              "there is no 'hyperboloid' or 'spheroid' mirror in the scene for it to "
                              "look at from its second focus")
         mirror, mparams = found
-        to_world = _clean_similarity(_matrix(mparams["to_world"]))
+        to_world = _clean_similarity(as_matrix4(mparams["to_world"]))
         K_pin, R_pin, c = _pinhole(sensor, np.linalg.inv(to_world), W, H)
         return camera_from_pinhole(_f32_decimal(mparams["eccentricity"]),
                                    _f32_decimal(mparams["semi_latus_rectum"]), K_pin, R_pin, c,
@@ -238,7 +236,7 @@ def camera(scene, sensor_index: int = 0):
                              "rays): non-central, no unified camera model")
         raise SceneError("an orthographic sensor but no 'paraboloid' mirror in the scene")
     mirror, mparams = found
-    to_local = np.linalg.inv(_matrix(mparams["to_world"]))
+    to_local = np.linalg.inv(as_matrix4(mparams["to_world"]))
 
     # The orthographic camera's pixel map, read off its own rays (film corners).
     corners = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]
