@@ -1051,38 +1051,23 @@ def validate_line_images(image, camera, lines, *,
             results.append(LineResult(status="fail", reason="circle fit failed",
                                       coverage=coverage, band_halfwidth_px=hpx_med, **base))
             continue
-        (fcx, fcy, fr), se = map(float, fit[0]), fit[1]
-        se_c, se_r = float(math.hypot(se[0], se[1])), float(se[2])
         sd = np.hypot(pts[:, 0] - li.cx, pts[:, 1] - li.cy) - li.r
-        fres = np.hypot(pts[:, 0] - fcx, pts[:, 1] - fcy) - fr
         ang = np.unwrap(np.arctan2(pts[:, 1] - li.cy, pts[:, 0] - li.cx))
-        dx, dy = fcx - li.cx, fcy - li.cy
-        de = math.hypot(dx, dy)
-        drr = fr - li.r
         msd = float(sd.mean())
-        shape = float(np.max(np.abs(np.hypot(arc_px[:, 0] - fcx, arc_px[:, 1] - fcy) - fr)))
-        fails = []
         arc = float(np.degrees(ang.max() - ang.min()))
-        well_posed = max_se_fraction is None or (se_c <= max_se_fraction * tol.centre_px
-                                                 and se_r <= max_se_fraction * tol.radius_px)
-        judged = arc >= min_arc_deg and well_posed
-        if judged and de > tol.centre_px:
-            fails.append(f"centre {de:.4f} > {tol.centre_px:g}")
-        if judged and abs(drr) > tol.radius_px:
-            fails.append(f"radius {drr:+.4f} > {tol.radius_px:g}")
+        circ, fails, se_note = _judge_circle(fit, li, tol, arc >= min_arc_deg, max_se_fraction)
+        fcx, fcy, fr = circ["fit_cx"], circ["fit_cy"], circ["fit_r"]
+        fres = np.hypot(pts[:, 0] - fcx, pts[:, 1] - fcy) - fr
+        shape = float(np.max(np.abs(np.hypot(arc_px[:, 0] - fcx, arc_px[:, 1] - fcy) - fr)))
         if abs(msd) > tol.mean_signed_px:
             fails.append(f"mean signed {msd:+.4f} > {tol.mean_signed_px:g}")
         notes = list(fails)
         if arc < min_arc_deg:
             notes.append(f"arc {arc:.0f} deg < min_arc_deg {min_arc_deg:g}: centre/radius not judged")
-        elif not well_posed:
-            notes.append(f"fit standard error (centre {se_c:.3f}, radius {se_r:.3f} px) > "
-                         f"{max_se_fraction:.2g} x tolerance: centre/radius not judged")
+        elif se_note:
+            notes.append(se_note)
         results.append(LineResult(
-            status="fail" if fails else "pass", reason="; ".join(notes),
-            centre_radius_judged=judged,
-            fit_cx=fcx, fit_cy=fcy, fit_r=fr, dx=dx, dy=dy, centre_error=de, radius_error=drr,
-            centre_se=se_c, radius_se=se_r,
+            status="fail" if fails else "pass", reason="; ".join(notes), **circ,
             mean_signed_distance=msd, rms=float(np.sqrt(np.mean(sd ** 2))),
             fit_rms=float(np.sqrt(np.mean(fres ** 2))), n_points=int(pts.shape[0]),
             n_pixels=int(np.count_nonzero(wfit)), coverage=coverage,
@@ -1093,6 +1078,32 @@ def validate_line_images(image, camera, lines, *,
             shape_error=shape,
             points=pts if keep_points else None, **base))
     return results
+
+
+def _judge_circle(fit, li, tol, long_arc, max_se_fraction):
+    """A circle fit (:func:`_fit_circle`) against the analytic circle ``li``:
+    ``(fields, fails, note)``, the LineResult fields of the fit, the centre
+    and radius failures (judged on long arcs whose fit is well posed), and
+    the note saying the fit's standard errors left them unjudged (or None)."""
+    (fcx, fcy, fr), se = map(float, fit[0]), fit[1]
+    se_c, se_r = float(math.hypot(se[0], se[1])), float(se[2])
+    dx, dy = fcx - li.cx, fcy - li.cy
+    de, drr = math.hypot(dx, dy), fr - li.r
+    well_posed = max_se_fraction is None or (se_c <= max_se_fraction * tol.centre_px
+                                             and se_r <= max_se_fraction * tol.radius_px)
+    judged = long_arc and well_posed
+    fails = []
+    if judged and de > tol.centre_px:
+        fails.append(f"centre {de:.4f} > {tol.centre_px:g}")
+    if judged and abs(drr) > tol.radius_px:
+        fails.append(f"radius {drr:+.4f} > {tol.radius_px:g}")
+    note = None
+    if long_arc and not well_posed:
+        note = (f"fit standard error (centre {se_c:.3f}, radius {se_r:.3f} px) > "
+                f"{max_se_fraction:.2g} x tolerance: centre/radius not judged")
+    fields = dict(fit_cx=fcx, fit_cy=fcy, fit_r=fr, dx=dx, dy=dy, centre_error=de,
+                  radius_error=drr, centre_se=se_c, radius_se=se_r, centre_radius_judged=judged)
+    return fields, fails, note
 
 
 def _conic_result(li, g, camera, pts, mdl, arc_px, wfit, tol, min_arc_deg, max_se_fraction,
@@ -1129,23 +1140,10 @@ def _conic_result(li, g, camera, pts, mdl, arc_px, wfit, tol, min_arc_deg, max_s
     if li.kind == "circle":
         fit = _fit_circle(pts)
         if fit is not None:
-            (fcx, fcy, fr), se = map(float, fit[0]), fit[1]
-            se_c, se_r = float(math.hypot(se[0], se[1])), float(se[2])
-            dx, dy = fcx - li.cx, fcy - li.cy
-            de, drr = math.hypot(dx, dy), fr - li.r
-            well_posed = max_se_fraction is None or (se_c <= max_se_fraction * tol.centre_px
-                                                     and se_r <= max_se_fraction * tol.radius_px)
-            cr_judged = long_arc and well_posed
-            if cr_judged and de > tol.centre_px:
-                fails.append(f"centre {de:.4f} > {tol.centre_px:g}")
-            if cr_judged and abs(drr) > tol.radius_px:
-                fails.append(f"radius {drr:+.4f} > {tol.radius_px:g}")
-            if long_arc and not well_posed:
-                notes.append(f"fit standard error (centre {se_c:.3f}, radius {se_r:.3f} px) > "
-                             f"{max_se_fraction:.2g} x tolerance: centre/radius not judged")
-            circ = dict(fit_cx=fcx, fit_cy=fcy, fit_r=fr, dx=dx, dy=dy, centre_error=de,
-                        radius_error=drr, centre_se=se_c, radius_se=se_r,
-                        centre_radius_judged=cr_judged)
+            circ, cfails, se_note = _judge_circle(fit, li, tol, long_arc, max_se_fraction)
+            fails += cfails
+            if se_note:
+                notes.append(se_note)
     if abs(msd) > tol.mean_signed_px:
         fails.append(f"mean signed {msd:+.4f} > {tol.mean_signed_px:g}")
     if not long_arc:
