@@ -77,6 +77,19 @@ def _find_mirror(scene, kinds=("Paraboloid",)):
     return mirrors[0], mi.traverse(mirrors[0])
 
 
+def _local_sensor_rays(sensor, to_local, positions):
+    """Origins and (unnormalised) directions, in the mirror frame ``to_local``,
+    of a Mitsuba sensor's rays at film positions in ``[0, 1]^2``."""
+    import mitsuba as mi
+
+    O, D = [], []
+    for c in positions:
+        ray, _ = sensor.sample_ray(0.0, 0.5, mi.ScalarPoint2f(c), mi.ScalarPoint2f(0.5, 0.5))
+        O.append((to_local @ np.append(np.array(ray.o, dtype=np.float64).ravel(), 1.0))[:3])
+        D.append(to_local[:3, :3] @ np.array(ray.d, dtype=np.float64).ravel())
+    return np.array(O), np.array(D)
+
+
 def _pinhole(sensor, to_local, W, H, n=5):
     """The pinhole of a perspective sensor, read off its own rays, in the mirror frame.
 
@@ -86,18 +99,12 @@ def _pinhole(sensor, to_local, W, H, n=5):
     linear transform of pixels ``(u, v, 1)`` to the rays' directions, split
     by an RQ decomposition with ``K[2, 2] = 1``, ``fx > 0`` and ``R`` proper.
     """
-    import mitsuba as mi
     from scipy.linalg import rq
 
     g = (np.arange(n) + 0.5) / n
     pos = np.array([(x, y) for y in g for x in g])
-    O, D = [], []
-    for c in pos:
-        ray, _ = sensor.sample_ray(0.0, 0.5, mi.ScalarPoint2f(c), mi.ScalarPoint2f(0.5, 0.5))
-        O.append((to_local @ np.append(np.array(ray.o, dtype=np.float64).ravel(), 1.0))[:3])
-        d = to_local[:3, :3] @ np.array(ray.d, dtype=np.float64).ravel()
-        D.append(d / np.linalg.norm(d))
-    O, D = np.array(O), np.array(D)
+    O, D = _local_sensor_rays(sensor, to_local, pos)
+    D = D / np.linalg.norm(D, axis=1, keepdims=True)
     # centre: least-squares point of the ray lines
     P = np.eye(3)[None] - D[:, :, None] * D[:, None, :]
     c = np.linalg.solve(P.sum(axis=0), np.einsum("nij,nj->i", P, O))
@@ -239,14 +246,7 @@ def camera(scene, sensor_index: int = 0):
     to_local = np.linalg.inv(as_matrix4(mparams["to_world"]))
 
     # The orthographic camera's pixel map, read off its own rays (film corners).
-    corners = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]
-    local, dirs = [], []
-    for c in corners:
-        ray, _ = sensor.sample_ray(0.0, 0.5, mi.ScalarPoint2f(c), mi.ScalarPoint2f(0.5, 0.5))
-        o = np.array(ray.o, dtype=np.float64).ravel()
-        d = np.array(ray.d, dtype=np.float64).ravel()
-        local.append((to_local @ np.append(o, 1.0))[:3])
-        dirs.append(to_local[:3, :3] @ d)
+    local, dirs = _local_sensor_rays(sensor, to_local, [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)])
     dl = dirs[0] / np.linalg.norm(dirs[0])
     if dl[2] < 1.0 - 1e-5:
         raise SceneError("the orthographic camera does not look along the mirror's axis "
