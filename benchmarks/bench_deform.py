@@ -24,7 +24,7 @@ import time
 import numpy as np
 
 from raycga.cga import rotation
-from raycga.deform import (RotorDeformer, _drjit_usable, _general_path, deform_reference,
+from raycga.animation.deform import (RotorDeformer, _drjit_usable, _general_path, deform_reference,
                            demo_key_rotors, torus_knot_mesh, trilinear_weights)
 
 TARGET = 1e7

@@ -153,9 +153,9 @@ def paraboloid_mesh(ell, theta_min, n_triangles, path):
 
 
 def render_and_validate(scene_file, spp, repeat, camera_scene=None):
-    from raycga import render as R
-    from raycga import scene as S
-    from raycga.validate import validate_line_images
+    from raycga.rendering import render as R
+    from raycga.rendering import scene as S
+    from raycga.validation import validate_line_images
 
     scene = R.load_scene(scene_file, (1024, 1024), spp=spp)
     mi.render(scene, spp=spp)                          # warm-up: compiles the kernels
@@ -164,12 +164,12 @@ def render_and_validate(scene_file, spp, repeat, camera_scene=None):
     lines = [(l.p0, l.p1, l.radius) for l in S.lines(scene)]
     res = [r for r in validate_line_images(img, cam, lines) if r.status != "skipped"]
     msd = max(abs(r.mean_signed_distance) for r in res) if res else np.nan
-    dc = max(r.centre_error for r in res if r.centre_radius_judged) if res else np.nan
+    dc = max(r.circle.centre_error for r in res if r.circle.centre_radius_judged) if res else np.nan
     return t, msd, dc, sum(r.status == "pass" for r in res), len(res)
 
 
 def renders(spp, repeat, sizes):
-    from raycga import render as R
+    from raycga.rendering import render as R
 
     print(f"\n2. para-catadioptric line scene, 1024x1024, {spp} spp, path max_depth 3, llvm_ad_rgb, "
           f"best of {repeat} (after a warm-up render)")

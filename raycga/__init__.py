@@ -1,20 +1,36 @@
 """raycga: exact quadric mirrors and catadioptric cameras for Mitsuba 3, with
 conformal geometric algebra (Wareham, Cameron & Lasenby) as the mathematics.
 
-Importing raycga makes its Mitsuba plugins (the ``paraboloid`` shape and the
-``catadioptric`` sensor) loadable by name in every scalar and LLVM variant, and
-points Dr.Jit's LLVM backend at a usable libLLVM (see :mod:`raycga._llvm`).
-The CGA core is :mod:`raycga.cga`.
+The layers, from the bottom (each imports only those below it):
+
+- :mod:`raycga.cga`: the algebra (numpy);
+- :mod:`raycga.geometry`: the conic mirror, frames, image conics (numpy);
+- :mod:`raycga.cameras`: the camera models (numpy, scipy);
+- :mod:`raycga.rendering`: the Mitsuba layer (rigs, scenes, rendering, files,
+  ground truth);
+- :mod:`raycga.validation`: the line-image validator and its references;
+- :mod:`raycga.animation`: interpolation, deformation, trajectories;
+- :mod:`raycga.apps`: the command line and the demos.
+
+Importing raycga imports neither Mitsuba nor Dr.Jit.  It points Dr.Jit's LLVM
+backend at a usable libLLVM (:mod:`raycga._llvm`, before Dr.Jit starts), and
+makes raycga's Mitsuba plugins (the ``paraboloid``, ``spheroid`` and
+``hyperboloid`` shapes, the ``catadioptric`` sensor) loadable by name in every
+scalar and LLVM variant as soon as Mitsuba is imported (at once if it already
+is).
 """
 from __future__ import annotations
 
+import importlib.abc
+import importlib.util
 import os
+import sys
 from pathlib import Path
 
 from . import _llvm
 
 __version__ = "0.1.0"
-__all__ = ["plugin_dir", "plugin_names", "llvm_status", "PLUGINS"]
+__all__ = ["plugin_dir", "plugin_names", "llvm_status", "PLUGINS", "__version__"]
 
 #: The Mitsuba plugins raycga builds.
 PLUGINS = ("paraboloid", "spheroid", "hyperboloid", "catadioptric")
@@ -45,15 +61,39 @@ def plugin_names() -> tuple[str, ...]:
     return PLUGINS
 
 
-def _register() -> None:
+def _register(mi) -> None:
+    """Prepend the plugin folder to Mitsuba's file resolver (once)."""
     try:
         d = plugin_dir()
     except FileNotFoundError:
-        return  # a source checkout without built plugins: the CGA core still works
-    import mitsuba as mi
+        return  # a source checkout without built plugins: the math layers still work
     fr = mi.file_resolver()
     if str(d) not in [str(fr[i]) for i in range(len(fr))]:
         fr.prepend(str(d))
 
 
-_register()
+class _RegisterOnImport(importlib.abc.MetaPathFinder):
+    """Registers the plugins right after ``import mitsuba`` has run (the
+    first time), so that ``import raycga`` does not import Mitsuba itself."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name != "mitsuba":
+            return None
+        sys.meta_path.remove(self)                  # find the real spec, once
+        spec = importlib.util.find_spec(name)
+        if spec is None or spec.loader is None:
+            return spec
+        exec_module = spec.loader.exec_module
+
+        def exec_and_register(module):
+            exec_module(module)
+            _register(sys.modules.get(name, module))   # mitsuba may replace its module
+
+        spec.loader.exec_module = exec_and_register
+        return spec
+
+
+if "mitsuba" in sys.modules:
+    _register(sys.modules["mitsuba"])
+elif not any(isinstance(f, _RegisterOnImport) for f in sys.meta_path):
+    sys.meta_path.insert(0, _RegisterOnImport())

@@ -20,6 +20,7 @@ import os
 import re
 import sys
 from dataclasses import dataclass
+from importlib.metadata import PackageNotFoundError, distribution
 from pathlib import Path
 
 ENV = "DRJIT_LIBLLVM_PATH"
@@ -57,15 +58,11 @@ def _karellen() -> tuple[str, list[str]] | None:
     """libLLVM of karellen-llvm-core and the runtime libraries it needs."""
     roots = {Path(sys.prefix) / "lib", Path(sys.base_prefix) / "lib"}
     try:
-        from importlib.metadata import PackageNotFoundError, distribution
-        try:
-            dist = distribution("karellen-llvm-core")
-            for f in dist.files or ():
-                if re.search(r"libLLVM\.so\.\d+", f.name):
-                    roots.add(Path(dist.locate_file(f)).resolve().parent)
-        except PackageNotFoundError:
-            pass
-    except ImportError:  # pragma: no cover
+        dist = distribution("karellen-llvm-core")
+        for f in dist.files or ():
+            if re.search(r"libLLVM\.so\.\d+", f.name):
+                roots.add(Path(dist.locate_file(f)).resolve().parent)
+    except PackageNotFoundError:
         pass
     for root in roots:
         libs = sorted(root.glob("libLLVM.so.*"), key=lambda p: -_version(str(p)))

@@ -32,21 +32,12 @@ in its transform) at ``0, 0, -$scale`` or ``0, 0, $scale``; their near clip,
 """
 from __future__ import annotations
 
-import functools
-import importlib.util
+import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-
-
-@functools.lru_cache(maxsize=None)
-def _rigs():
-    """raycga/rigs.py (numpy only), loaded once without the package (no Mitsuba)."""
-    spec = importlib.util.spec_from_file_location("_raycga_rigs",
-                                                  HERE.parent / "raycga" / "rigs.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+sys.path.insert(0, str(HERE.parent))          # this checkout's raycga
+from raycga.geometry import ConicMirror  # noqa: E402  (numpy only: no Mitsuba needed)
 
 #: Mirror: semi-latus rectum 1 (scaled by $scale), theta in [45, 180] degrees;
 #: the rim radius is cot(22.5 deg) = 2.4142, which the image width spans.
@@ -222,7 +213,7 @@ def _conic_params(alpha: float, ell: float, theta_min: float, indent: str = "   
 
 def focal_exact_rig(name: str, rig) -> str:
     alpha, ell, theta_min = rig
-    f2 = float(_rigs().second_focus(alpha, ell)[2])
+    f2 = ConicMirror(alpha, ell, theta_min).second_focus()
     where = "below the mirror, looking up (+z)" if f2 < 0 else "above the bowl, looking down (-z)"
     return HEADER + f'''    <!-- The {name} rig as one sensor: a perspective camera at the second
          focus (0, 0, {f2:.15g}) {where}, and the analytic mirror;
@@ -241,9 +232,10 @@ def focal_exact_rig(name: str, rig) -> str:
 
 def focal_shape_rig(name: str, rig) -> str:
     alpha, ell, theta_min = rig
-    f2 = float(_rigs().second_focus(alpha, ell)[2])
+    mirror = ConicMirror(alpha, ell, theta_min, 180.0)
+    f2 = mirror.second_focus()
     assert abs(abs(f2) - 1.0) < 1e-12
-    fov = _rigs().default_fov(alpha, ell, theta_min, 180.0, (0.0, 0.0, f2))
+    fov = mirror.default_fov((0.0, 0.0, f2))
     kind = "hyperboloid" if alpha > 1.0 else "spheroid"
     # Mitsuba's camera: image u along -left, v along -up.  Looking up: u = +x,
     # v = +y (up = -y); looking down: u = +x, v = -y (up = +y), as the sensor.

@@ -1,5 +1,5 @@
 """Helpers shared by the conic mirror shape tests (test_paraboloid.py,
-test_conic_shapes.py): float32 tolerance constants, the variant fixture, a
+test_conic_shapes.py): float32 tolerance constants, a
 random similarity transform, tracing rays through a shape or a scene in any
 variant and collecting the surface interaction as float64 arrays."""
 from __future__ import annotations
@@ -11,34 +11,16 @@ from scipy.spatial.transform import Rotation
 import raycga  # noqa: F401  (registers the plugins with Mitsuba)
 import mitsuba as mi
 import drjit as dr
+from conftest import use_variant
 
 U = 2.0 ** -24                 # float32 unit roundoff
 K = 32.0                       # tolerance multiplier (test_paraboloid.py docstring)
 KA = 32.0                      # perturbation (in U L) for the ambiguity test
 F32 = np.float32
 VARIANTS = ["scalar_rgb", "llvm_ad_rgb"]
-def _variant_usable(v):
-    if v not in mi.variants():
-        return False, f"{v} is not compiled into this Mitsuba"
-    if v.startswith("llvm") and not dr.has_backend(dr.JitBackend.LLVM):
-        return False, "Dr.Jit's LLVM backend could not be initialised"
-    return True, ""
-
-
-@pytest.fixture(params=VARIANTS)
-def variant(request):
-    ok, why = _variant_usable(request.param)
-    if not ok:
-        pytest.skip(why)
-    mi.set_variant(request.param)
-    return request.param
-
-
 def set_variant(v):
-    ok, why = _variant_usable(v)
-    if not ok:
-        pytest.skip(why)
-    mi.set_variant(v)
+    """The suite's variant policy (conftest.use_variant): the variant or a failure."""
+    use_variant(v)
 
 
 def polar_angle_deg(p):

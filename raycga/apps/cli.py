@@ -1,0 +1,257 @@
+"""The ``raycga`` command line: render scenes, validate line images, run the demo.
+
+    raycga render SCENE.xml -o OUT.exr [--spp N] [--resolution WxH] [--variant V]
+    raycga validate SCENE.xml [--exr IMAGE.exr] [--json OUT.json] [...]
+    raycga demo [--out renders]
+    raycga animate SCENE.xml -o OUTDIR [--keys KEYS] [--scheme S] [--frames N] [...]
+    raycga deform [--out renders]
+    raycga groundtruth SCENE.xml -o GT.exr [--resolution WxH] [--variant V]
+    raycga plugin-dir
+
+Every command exits 0 on success, 1 when a validation fails, 2 on bad input
+(missing file, malformed scene, out-of-range parameter) with one line that
+names the problem, and 3 on an internal error (a bug: the traceback is
+printed); see :mod:`raycga.errors`.  No command leaves a partial output file
+behind.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import traceback
+from pathlib import Path
+
+from .. import plugin_dir
+from ..animation.motion import SCHEMES
+from ..animation.trajectory import render_trajectory
+from ..atomic import write_text
+from ..errors import EXIT_FAILED, EXIT_INTERNAL, EXIT_OK, RaycgaError, UsageError
+from ..rendering import outputs
+from ..rendering import render as R
+from ..rendering.groundtruth import write_groundtruth
+from ..rendering.render import DEFAULT_VARIANT, parse_resolution
+from ..validation.run import validate_scene
+from .deform_demo import render_demo
+from .demo import run_demo
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got '{text}'") from None
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
+    return v
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got '{text}'") from None
+    if not (v > 0 and v < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text}")
+    return v
+
+
+def _resolution(text: str):
+    try:
+        return parse_resolution(text)
+    except UsageError as e:
+        raise argparse.ArgumentTypeError(str(e)) from e
+
+
+def _scene_params(pairs):
+    out = {}
+    for p in pairs or ():
+        if "=" not in p:
+            raise UsageError(f"scene parameter must be NAME=VALUE (got '{p}')")
+        k, v = p.split("=", 1)
+        out[k] = v
+    return out
+
+
+def _add_scene_options(p: argparse.ArgumentParser) -> None:
+    """--resolution, --variant and -D of the commands that load a scene."""
+    p.add_argument("--resolution", type=_resolution, metavar="WxH",
+                   help="film resolution (default: the scene's)")
+    p.add_argument("--variant", default=DEFAULT_VARIANT,
+                   help=f"Mitsuba variant (default: {DEFAULT_VARIANT})")
+    p.add_argument("-D", dest="params", action="append", metavar="NAME=VALUE",
+                   help="scene parameter ($NAME in the XML), repeatable")
+
+
+def _add_render_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--spp", type=_positive_int, help="samples per pixel (default: the scene's)")
+    _add_scene_options(p)
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="raycga", description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("render", help="render a Mitsuba scene to EXR (and a PNG preview)")
+    r.add_argument("scene", help="Mitsuba XML scene")
+    r.add_argument("-o", "--output", required=True, help="output .exr (a .png preview is written beside)")
+    _add_render_options(r)
+
+    v = sub.add_parser("validate", help="validate the line images (circles, conics) of a central "
+                                        "catadioptric scene")
+    v.add_argument("scene", help="Mitsuba XML scene (a central catadioptric rig of emissive lines)")
+    v.add_argument("--exr", help="validate this image instead of rendering the scene")
+    v.add_argument("--json", help="write the table as JSON to this file")
+    v.add_argument("--save", help="also write the rendered image to this .exr (with its PNG "
+                                  "preview and the rig's .omnidir.json, as render does)")
+    v.add_argument("--max-radius", type=_positive_float, default=None,
+                   help="validate lines whose image circle has at most this radius, px (default "
+                        "400; conics: the smallest radius of curvature, default no limit)")
+    v.add_argument("--tol-centre", type=_positive_float, default=0.05,
+                   help="tolerance on the centre error, px (default 0.05)")
+    v.add_argument("--tol-radius", type=_positive_float, default=0.05,
+                   help="tolerance on the radius error, px (default 0.05)")
+    v.add_argument("--tol-mean", type=_positive_float, default=0.015,
+                   help="tolerance on the mean signed distance, px (default 0.015)")
+    v.add_argument("--tol-shape", type=_positive_float, default=0.05,
+                   help="tolerance on the conic shape error (hyperbolic, ellipsoidal rigs), px "
+                        "(default 0.05)")
+    v.add_argument("--max-se-fraction", type=_positive_float, default=None, metavar="F",
+                   help="judge a line's centre and radius only where the circle fit's standard "
+                        "errors are at most F x their tolerances (default: always judge them "
+                        "on arcs of 45 degrees or more)")
+    _add_render_options(v)
+
+    d = sub.add_parser("demo", help="render and validate the demo scenes (make demo)")
+    d.add_argument("--out", default="renders", help="output folder (default: renders)")
+    d.add_argument("--scenes", default=None, help="folder of the demo scenes (default: the repo's scenes/)")
+    d.add_argument("--spp", type=_positive_int, default=256, help="samples per pixel (default 256)")
+    d.add_argument("--resolution", type=_resolution, default=(1024, 1024), metavar="WxH")
+    d.add_argument("--variant", default=DEFAULT_VARIANT)
+
+    sub.add_parser("plugin-dir", help="print the folder to pass to 'mitsuba -a'")
+
+    g = sub.add_parser("groundtruth", help="write the per-pixel ground truth of a scene's "
+                       "catadioptric sensor (viewing rays, mirror hits, depth, mask) as a "
+                       "multi-layer EXR")
+    g.add_argument("scene", help="Mitsuba XML scene whose first sensor is 'catadioptric'")
+    g.add_argument("-o", "--output", required=True, help="output .exr")
+    _add_scene_options(g)
+
+    a = sub.add_parser("animate", help="render a catadioptric rig moved along interpolated "
+                       "key poses, with TUM ground truth and the camera model")
+    a.add_argument("scene", help="Mitsuba XML scene whose first sensor is a 'catadioptric' rig")
+    a.add_argument("-o", "--out", required=True, help="output folder for the frames, "
+                   "groundtruth.txt and camera.json")
+    a.add_argument("--keys", help="key poses: JSON or TUM trajectory (default: a built-in demo)")
+    a.add_argument("--scheme", choices=SCHEMES, help="interpolation scheme (default: the keys "
+                   "file's, else bezier)")
+    a.add_argument("--frames", type=_positive_int, default=24, help="number of frames (default 24)")
+    _add_render_options(a)
+
+    f = sub.add_parser("deform", help="render the mesh-deformation demos (§3.5) to PNG")
+    f.add_argument("--out", default="renders", help="output folder (default: renders)")
+    f.add_argument("--spp", type=_positive_int, default=32, help="samples per pixel (default 32)")
+    f.add_argument("--resolution", type=_resolution, default=(480, 400), metavar="WxH",
+                   help="size of each panel (default 480x400)")
+    f.add_argument("--variant", default=DEFAULT_VARIANT)
+    f.add_argument("--quiet", action="store_true", help="no progress output")
+    return ap
+
+
+def _exr_output_and_scene(args):
+    """The command's ``--output`` (an .exr) and its scene, loaded in ``--variant``."""
+    out = Path(args.output)
+    if out.suffix.lower() != ".exr":
+        raise UsageError(f"output must be an .exr file (got '{out}')")
+    R.set_variant(args.variant)
+    return out, R.load_scene(args.scene, args.resolution, **_scene_params(args.params))
+
+
+def cmd_render(args) -> int:
+    out, scene = _exr_output_and_scene(args)
+    img = R.render(scene, spp=args.spp, progress=not args.quiet)
+    paths = outputs.write_render(scene, img, out)
+    print(f"wrote {out} and {out.with_suffix('.png')} ({img.shape[1]}x{img.shape[0]})")
+    if len(paths) > 2:
+        print(f"wrote {paths[2]} (the rig's unified camera model, cv2.omnidir convention)")
+    return EXIT_OK
+
+
+def cmd_validate(args) -> int:
+    tol = dict(centre_px=args.tol_centre, radius_px=args.tol_radius, mean_signed_px=args.tol_mean,
+               shape_px=args.tol_shape)
+    run = validate_scene(args.scene, exr=args.exr, spp=args.spp, resolution=args.resolution,
+                         variant=args.variant, params=_scene_params(args.params),
+                         tolerances=tol, max_radius=args.max_radius, save=args.save,
+                         progress=not args.quiet, max_se_fraction=args.max_se_fraction)
+    print(run.table(title=str(args.scene)))
+    if args.json:
+        write_text(args.json, json.dumps(run.to_dict(scene=str(args.scene)), indent=2))
+    if not run.passed:
+        print("validation FAILED" if any(r.status == "fail" for r in run.results)
+              else "validation FAILED: no line could be judged", file=sys.stderr)
+    return EXIT_OK if run.passed else EXIT_FAILED
+
+
+def cmd_plugin_dir(args) -> int:
+    try:
+        print(plugin_dir())
+    except FileNotFoundError as e:
+        raise UsageError(str(e)) from e
+    return EXIT_OK
+
+
+def cmd_demo(args) -> int:
+    return run_demo(out=Path(args.out), scenes=args.scenes, spp=args.spp,
+                    resolution=args.resolution, variant=args.variant)
+
+
+def cmd_animate(args) -> int:
+    model = render_trajectory(args.scene, args.out, keys=args.keys, scheme=args.scheme,
+                              frames=args.frames, spp=args.spp, resolution=args.resolution,
+                              variant=args.variant, params=_scene_params(args.params),
+                              progress=not args.quiet)
+    print(f"wrote {len(model['frames'])} frames, groundtruth.txt and camera.json to {args.out} "
+          f"({model['scheme']})")
+    return EXIT_OK
+
+
+def cmd_groundtruth(args) -> int:
+    out, scene = _exr_output_and_scene(args)
+    gt = write_groundtruth(scene, out)
+    print(f"wrote {out}: {gt['mask'].shape[1]}x{gt['mask'].shape[0]}, "
+          f"{int(gt['mask'].sum())} mirror pixels")
+    return EXIT_OK
+
+
+def cmd_deform(args) -> int:
+    paths = render_demo(out=Path(args.out), spp=args.spp, resolution=args.resolution,
+                        variant=args.variant, progress=not args.quiet)
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return EXIT_OK
+
+
+COMMANDS = {"render": cmd_render, "validate": cmd_validate, "demo": cmd_demo,
+            "plugin-dir": cmd_plugin_dir, "animate": cmd_animate, "deform": cmd_deform,
+            "groundtruth": cmd_groundtruth}
+
+
+def main(argv=None) -> int:
+    """Run one command; returns its exit status (:mod:`raycga.errors`)."""
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except RaycgaError as e:
+        print(f"raycga {args.command}: error: {e}", file=sys.stderr)
+        return e.exit_status
+    except Exception:
+        traceback.print_exc()
+        print(f"raycga {args.command}: internal error (a bug in raycga; the traceback is "
+              "above): please report it", file=sys.stderr)
+        return EXIT_INTERNAL
+
+
+if __name__ == "__main__":
+    sys.exit(main())
