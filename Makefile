@@ -1,6 +1,8 @@
 # raycga: two commands do all the set-up on a fresh machine.
 #   make demo   creates the environment, builds, renders the demo scenes and validates them
 #   make test   creates the environment, builds, runs the whole test suite
+# and, for the numpy layers alone (no plugins built):
+#   make test-fast
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -8,20 +10,20 @@ DEPS   := $(VENV)/.raycga-deps
 BUILT  := $(VENV)/.raycga-built
 SOURCES := $(wildcard plugins/*.cpp plugins/*.h) CMakeLists.txt pyproject.toml $(shell find raycga -name '*.py')
 
-.PHONY: all env install demo test bench clean
+.PHONY: all env install demo test test-fast bench clean
 
 all: install
 
 env: $(DEPS)
 
-# The environment: pinned wheels (the C++ plugins are tied to their ABI), the
-# build tools, and the test-only dependencies.
-$(DEPS): pyproject.toml
+# The environment: exactly what pyproject.toml declares (the pinned wheels the
+# C++ plugins are tied to, the build requirements, the test extra), and the
+# build tools of the no-isolation build (cmake, ninja); no plugin is built yet.
+$(DEPS): pyproject.toml .ci/requirements.py
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q "scikit-build-core>=0.10" "cmake>=3.20" ninja \
-	    "mitsuba==3.9.1" "drjit==1.5.0" "nanobind==2.14.0"
-	$(BIN)/python -m pip install -q --no-build-isolation ".[test]"
+	$(BIN)/python .ci/requirements.py build test > $(VENV)/requirements.txt
+	$(BIN)/python -m pip install -q -r $(VENV)/requirements.txt "cmake>=3.20" ninja
 	touch $@
 
 # Build the plugins and install raycga into the environment; the plugins are
@@ -39,6 +41,11 @@ demo: $(BUILT)
 
 test: $(BUILT)
 	$(BIN)/python -m pytest -q --doctest-modules tests raycga
+
+# The numpy layers (cga, geometry, cameras, validation, animation) in seconds:
+# no plugins needed, the 'mitsuba' tests deselected.
+test-fast: $(DEPS)
+	$(BIN)/python -m pytest -q --doctest-modules -m "not mitsuba" tests raycga
 
 bench: $(BUILT)
 	$(BIN)/python benchmarks/bench_cga.py

@@ -5,6 +5,10 @@
  * semi-latus rectum 1).  Shared by the conic mirror shapes (`paraboloid`,
  * `spheroid`, `hyperboloid`: conic_shape.h) and the `catadioptric` sensor, so
  * that all of them read the same mirror the same way.
+ *
+ * Its Python twin is `ConicMirror` in raycga/geometry/mirror.py (the same method
+ * names, in the mirror's local units instead of unit space), held to this one
+ * through the compiled plugins by tests/geometry/test_mirror_twin.py.
  */
 #pragma once
 

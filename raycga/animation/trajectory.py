@@ -144,7 +144,7 @@ def parse_keys(data):
                 rotors.append(key_rotors(_vec(p, "matrix", 16, i).reshape(1, 4, 4))[0])
             except ValueError as e:
                 raise ValueError(f"key pose {i}: " + str(e).replace("pose matrix 0", "the matrix")
-                                 ) from None
+                                 ) from e
             continue
         rots = [k for k in ("quaternion_wxyz", "quaternion_xyzw", "rotation_matrix", "axis")
                 if k in p]
@@ -173,7 +173,7 @@ def parse_keys(data):
         try:
             R = rotor_from_pose(rot, tr, sc)
         except ValueError as e:
-            raise ValueError(f"key pose {i}: {e}") from None
+            raise ValueError(f"key pose {i}: {e}") from e
         rotors.append(R)
     have = [t is not None for t in times]
     if any(have) and not all(have):

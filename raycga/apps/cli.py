@@ -39,8 +39,8 @@ from .demo import run_demo
 def _positive_int(text: str) -> int:
     try:
         v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got '{text}'") from None
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got '{text}'") from e
     if v <= 0:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
     return v
@@ -49,8 +49,8 @@ def _positive_int(text: str) -> int:
 def _positive_float(text: str) -> float:
     try:
         v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got '{text}'") from None
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got '{text}'") from e
     if not (v > 0 and v < float("inf")):
         raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text}")
     return v

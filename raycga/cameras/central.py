@@ -27,7 +27,7 @@ def camera_from_sensor_params(params, resolution, *, rtol=1e-6):
     ----------
     params : mapping
         ``eccentricity``, ``semi_latus_rectum``, ``theta_min``, ``theta_max``
-        (degrees, the mirror patch), ``to_world`` (4x4), ``width`` (orthographic
+        (degrees, the mirror patch), ``world_from_local`` (4x4), ``width`` (orthographic
         image width, local units), ``perspective`` (bool; default False),
         ``fov`` (full horizontal field of view, degrees, of the perspective
         camera), ``camera_position`` (local; default ``F2``).
@@ -69,7 +69,7 @@ def camera_from_sensor_params(params, resolution, *, rtol=1e-6):
     alpha = float(get("eccentricity", 1.0))
     ell = float(get("semi_latus_rectum", 1.0))
     tmin, tmax = float(get("theta_min", 45.0)), float(get("theta_max", 180.0))
-    to_world = as_matrix4(get("to_world"))
+    world_from_local = as_matrix4(get("to_world"))
     perspective = bool(get("perspective", False))
     try:
         if not perspective:
@@ -81,7 +81,7 @@ def camera_from_sensor_params(params, resolution, *, rtol=1e-6):
             width = get("width")
             if width is None:
                 width = 2.0 * ell / math.tan(math.radians(tmin) / 2.0)
-            return UnifiedCamera.para(ell, float(width), (W, H), tmin, tmax, to_world)
+            return UnifiedCamera.para(ell, float(width), (W, H), tmin, tmax, world_from_local)
         z2 = second_focus(alpha, ell)
         cp = get("camera_position")
         if cp is None:
@@ -97,7 +97,7 @@ def camera_from_sensor_params(params, resolution, *, rtol=1e-6):
         K_pin = UnifiedCamera._pinhole_K((W, H), None, float(fov), None)
         look = 1.0 if cp[2] < 0 else -1.0
         R_pin = np.diag([1.0, look, look])
-        return camera_from_pinhole(alpha, ell, K_pin, R_pin, cp, (W, H), tmin, tmax, to_world,
+        return camera_from_pinhole(alpha, ell, K_pin, R_pin, cp, (W, H), tmin, tmax, world_from_local,
                                    rtol=rtol)
     except SceneError:
         raise
@@ -106,7 +106,7 @@ def camera_from_sensor_params(params, resolution, *, rtol=1e-6):
 
 
 def camera_from_pinhole(alpha, ell, K_pin, R_pin, position, resolution, theta_min, theta_max,
-                        to_world=None, *, rtol=1e-6, atol=1e-6):
+                        world_from_local=None, *, rtol=1e-6, atol=1e-6):
     """Unified camera of a pinhole (any intrinsics, orientation and position,
     in the mirror-local frame) looking at a conic mirror, or
     :class:`~raycga.errors.SceneError`.
@@ -156,6 +156,6 @@ def camera_from_pinhole(alpha, ell, K_pin, R_pin, position, resolution, theta_mi
     R_pin[2, 2] = math.copysign(1.0, R_pin[2, 2])
     try:
         return UnifiedCamera.from_pinhole(alpha, ell, K_pin, R_pin, resolution, theta_min,
-                                          theta_max, to_world)
+                                          theta_max, world_from_local)
     except ValueError as e:
         raise SceneError(str(e)) from e

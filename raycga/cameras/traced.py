@@ -59,7 +59,7 @@ class TracedRig(MirrorFrame):
         give neither ``f`` nor ``fov``) and the rotation ``R_cam`` from the
         local frame to its camera frame (rows: camera axes; default from ``look``).
     theta_min, theta_max : float
-    to_world : array_like (4, 4), optional
+    world_from_local : array_like (4, 4), optional
 
     Examples
     --------
@@ -71,7 +71,7 @@ class TracedRig(MirrorFrame):
 
     def __init__(self, alpha, ell, resolution, *, f=None, fov=None, width=None,
                  principal_point=None, camera_position=None, look=None, K=None, R_cam=None,
-                 theta_min=0.0, theta_max=180.0, to_world=None):
+                 theta_min=0.0, theta_max=180.0, world_from_local=None):
         self.alpha, self.ell = float(alpha), float(ell)
         if not (self.alpha >= 0 and self.ell > 0):
             raise ValueError("need alpha >= 0 and ell > 0")
@@ -99,7 +99,7 @@ class TracedRig(MirrorFrame):
         self.camera_position = (None if camera_position is None
                                 else np.asarray(camera_position, dtype=np.float64))
         self.theta_min, self.theta_max = float(theta_min), float(theta_max)
-        self.local_from_world = local_from(to_world)
+        self.local_from_world = local_from(world_from_local)
         self._init_frame()
         # camera frame -> local (columns: camera axes in local coordinates)
         self._C = (np.diag([1.0, float(self.look), float(self.look)]) if R_cam is None

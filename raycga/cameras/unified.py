@@ -13,7 +13,7 @@ with no distortion (``D = 0``).  Only the points with ``zs + xi > 0`` are
 in the model's domain.  :class:`UnifiedCamera` holds ``K``, ``xi``, the rotation
 ``cam_from_local`` from the mirror-local frame to the omnidir camera frame,
 ``local_from_world`` (world -> mirror-local, rigid + uniform scale, the inverse
-of the mirror's ``to_world``), the resolution and the visible range of viewing
+of the mirror's ``world_from_local``), the resolution and the visible range of viewing
 directions ``theta in [theta_min, theta_max]`` (degrees from local ``+z``).
 
 Pixels are continuous coordinates as everywhere in raycga: ``(0, 0)`` is the
@@ -111,9 +111,9 @@ The points of a 3-D line are seen along the great circle ``d . n = 0`` of the
 plane through the viewpoint and the line (its normal ``n`` is taken from the CGA
 plane ``F(0) ^ F(p0) ^ F(p1) ^ n``, :mod:`raycga.cga`).  With ``n`` rotated to
 the camera frame and ``L = nx x + ny y + nz`` the points ``m = (x, y)`` of the
-normalised plane on its image satisfy (substitute ``v = lam (x, y, 1) - xi e_z``
-with ``lam**2 (x**2 + y**2 + 1) - 2 lam xi + xi**2 - 1 = 0`` into ``v . n = 0``,
-``lam = xi nz / L``)::
+normalised plane on its image satisfy (substitute ``v = lift (x, y, 1) - xi e_z``
+with ``lift**2 (x**2 + y**2 + 1) - 2 lift xi + xi**2 - 1 = 0`` into ``v . n = 0``,
+``lift = xi nz / L``)::
 
     nz**2 xi**2 (x**2 + y**2 + 1) - 2 nz xi**2 L + (xi**2 - 1) L**2 = 0,
 
@@ -247,7 +247,7 @@ class UnifiedCamera(MirrorFrame):
 
     # ------------------------------------------------------------------ constructors
     @classmethod
-    def para(cls, ell, width, resolution, theta_min=45.0, theta_max=180.0, to_world=None):
+    def para(cls, ell, width, resolution, theta_min=45.0, theta_max=180.0, world_from_local=None):
         """Para-catadioptric rig (``xi = 1``): orthographic camera, paraboloid.
 
         ``width`` is the orthographic image width in local units (the
@@ -265,7 +265,7 @@ class UnifiedCamera(MirrorFrame):
             raise ValueError("need ell > 0 and width > 0")
         g = W / float(width) * float(ell)
         K = np.array([[g, 0.0, W / 2.0], [0.0, -g, H / 2.0], [0.0, 0.0, 1.0]])
-        return cls(K, 1.0, _RX_PI.copy(), local_from(to_world), (W, H), theta_min, theta_max,
+        return cls(K, 1.0, _RX_PI.copy(), local_from(world_from_local), (W, H), theta_min, theta_max,
                    1.0, float(ell), 1, "para")
 
     @classmethod
@@ -337,7 +337,7 @@ class UnifiedCamera(MirrorFrame):
 
     @classmethod
     def from_pinhole(cls, alpha, ell, K_pin, R_pin, resolution, theta_min=None, theta_max=180.0,
-                     to_world=None, atol=1e-9):
+                     world_from_local=None, atol=1e-9):
         """Pinhole with any intrinsics at the second focus, optical axis on the mirror axis.
 
         Parameters
@@ -352,7 +352,7 @@ class UnifiedCamera(MirrorFrame):
             its optical axis ``R_pin[2]`` must be ``+z`` or ``-z`` (within
             ``atol``): a tilted pinhole at ``F2`` is central too, but the
             cv2.omnidir model (a camera on the mirror axis) cannot express it.
-        resolution, theta_min, theta_max, to_world
+        resolution, theta_min, theta_max, world_from_local
             As for :meth:`hyperbolic` (``theta_*`` describe the mirror patch).
 
         Notes
@@ -427,12 +427,12 @@ class UnifiedCamera(MirrorFrame):
         K = np.eye(3)
         K[:2, :2] = K_pin[:2, :2] @ np.diag([abs(k), e * abs(k)])
         K[:2, 2] = K_pin[:2, 2]
-        return cls(K, 2.0 * alpha / (1.0 + alpha * alpha), R, local_from(to_world), (W, H),
+        return cls(K, 2.0 * alpha / (1.0 + alpha * alpha), R, local_from(world_from_local), (W, H),
                    view[0], view[1], alpha, ell, int(sigma), "hyper" if sigma > 0 else "ellipsoidal")
 
     @classmethod
     def hyper(cls, alpha, ell, resolution, f=None, *, fov=None, principal_point=None,
-                   theta_min=None, theta_max=180.0, to_world=None):
+                   theta_min=None, theta_max=180.0, world_from_local=None):
         """Hyper-catadioptric rig: pinhole at ``F2`` (``-z`` side) looking along ``+z``.
 
         Parameters
@@ -451,7 +451,7 @@ class UnifiedCamera(MirrorFrame):
             Mirror patch (degrees; as seen from ``F1``).  ``theta_min`` must
             exceed the asymptote angle ``arccos(1 / alpha)`` (default: 5 deg
             beyond it).
-        to_world : array_like (4, 4), optional
+        world_from_local : array_like (4, 4), optional
             Mirror-local -> world.
 
         Returns
@@ -466,11 +466,11 @@ class UnifiedCamera(MirrorFrame):
         W, H = int(resolution[0]), int(resolution[1])
         K_pin = cls._pinhole_K((W, H), f, fov, principal_point)
         return cls.from_pinhole(alpha, ell, K_pin, np.eye(3), (W, H), theta_min, theta_max,
-                                to_world)
+                                world_from_local)
 
     @classmethod
     def ellipsoidal(cls, alpha, ell, resolution, f=None, *, fov=None, principal_point=None,
-                    theta_min=90.0, theta_max=180.0, to_world=None):
+                    theta_min=90.0, theta_max=180.0, world_from_local=None):
         """Ellipsoidal rig: pinhole at ``F2`` (``+z`` side) looking along ``-z``.
 
         ``theta_min, theta_max`` describe the *mirror patch* (degrees, as seen
@@ -500,7 +500,7 @@ class UnifiedCamera(MirrorFrame):
         W, H = int(resolution[0]), int(resolution[1])
         K_pin = cls._pinhole_K((W, H), f, fov, principal_point)
         return cls.from_pinhole(alpha, ell, K_pin, np.diag([1.0, -1.0, -1.0]), (W, H),
-                                theta_min, theta_max, to_world)
+                                theta_min, theta_max, world_from_local)
 
     # ------------------------------------------------------------------ properties
     @property
@@ -606,23 +606,24 @@ class UnifiedCamera(MirrorFrame):
         y = Ki[1, 1] * px[..., 1] + Ki[1, 2]
         return x, y
 
-    def _lam(self, rho):
-        """``lam(rho) = (xi + sqrt(1 + (1 - xi**2) rho)) / (1 + rho)`` and ``d lam / d rho``."""
+    def _lift(self, rho):
+        """The lift onto the sphere, ``lift(rho) = (xi + sqrt(1 + (1 - xi**2) rho)) / (1 + rho)``,
+        and ``d lift / d rho``."""
         xi = self.xi
         q = 1.0 + (1.0 - xi * xi) * rho
         with np.errstate(invalid="ignore"):
             s = np.sqrt(np.where(q >= 0, q, np.nan))
-        lam = (xi + s) / (1.0 + rho)
+        lift = (xi + s) / (1.0 + rho)
         ds = (1.0 - xi * xi) / (2.0 * s)
-        dlam = (ds * (1.0 + rho) - (xi + s)) / (1.0 + rho) ** 2
-        return lam, dlam
+        dlift = (ds * (1.0 + rho) - (xi + s)) / (1.0 + rho) ** 2
+        return lift, dlift
 
     def pixel_to_direction(self, px):
         """Continuous pixel(s) -> local unit viewing direction(s) (exact inverse).
 
-        ``m = K^-1 (u, v, 1)``; ``v = lam (m_x, m_y, 1) - xi e_z`` with ``lam =
+        ``m = K^-1 (u, v, 1)``; ``v = lift (m_x, m_y, 1) - xi e_z`` with ``lift =
         (xi + sqrt(1 + (1 - xi**2) |m|**2)) / (1 + |m|**2)`` (the root with
-        ``v_z + xi = lam > 0``); ``u = R^T v``.  ``nan`` where no direction
+        ``v_z + xi = lift > 0``); ``u = R^T v``.  ``nan`` where no direction
         exists (``xi > 1`` only).
 
         Examples
@@ -634,31 +635,31 @@ class UnifiedCamera(MirrorFrame):
         """
         x, y = self._normalised(px)
         rho = x * x + y * y
-        lam, _ = self._lam(rho)
-        v = np.stack([lam * x, lam * y, lam - self.xi], axis=-1)
+        lift, _ = self._lift(rho)
+        v = np.stack([lift * x, lift * y, lift - self.xi], axis=-1)
         return v @ self.cam_from_local
 
     def direction_jacobian(self, px):
         """``d u / d px`` (local, shape ``(..., 3, 2)``) of :meth:`pixel_to_direction`.
 
-        With ``P = (x, y, 1)``: ``d v / d m = lam [e_x e_y] + 2 lam' P (x, y)``,
+        With ``P = (x, y, 1)``: ``d v / d m = lift [e_x e_y] + 2 lift' P (x, y)``,
         times ``K_2^-1`` (upper-left 2x2 of ``K^-1``), rotated by ``R^T``.
         """
         x, y = self._normalised(px)
         rho = x * x + y * y
-        lam, dlam = self._lam(rho)
+        lift, dlift = self._lift(rho)
         P = np.stack([x, y, np.ones_like(x)], axis=-1)
-        J = 2.0 * dlam[..., None, None] * P[..., :, None] * np.stack([x, y], axis=-1)[..., None, :]
-        J[..., 0, 0] += lam
-        J[..., 1, 1] += lam
+        J = 2.0 * dlift[..., None, None] * P[..., :, None] * np.stack([x, y], axis=-1)[..., None, :]
+        J[..., 0, 0] += lift
+        J[..., 1, 1] += lift
         Jpx = J @ self._Kinv[:2, :2]
         return np.einsum("ji,...jk->...ik", self.cam_from_local, Jpx)
 
     def solid_angle(self, px):
         """Solid angle per unit pixel area (sr / px**2) at pixel(s) ``px``.
 
-        Closed form: ``|d v/dx x d v/dy| = lam sqrt(4 rho lam'**2 + (lam + 2
-        rho lam')**2)`` (``rho = |m|**2``) divided by ``|det K_2|``; for ``xi = 1``
+        Closed form: ``|d v/dx x d v/dy| = lift sqrt(4 rho lift'**2 + (lift + 2
+        rho lift')**2)`` (``rho = |m|**2``) divided by ``|det K_2|``; for ``xi = 1``
         this is ``(2 / (gamma (1 + rho)))**2``, the inverse square of the
         conformal scale of :meth:`ParaCatadioptricCamera.scale_at_pixel`.
 
@@ -670,8 +671,8 @@ class UnifiedCamera(MirrorFrame):
         """
         x, y = self._normalised(px)
         rho = x * x + y * y
-        lam, dlam = self._lam(rho)
-        a = np.abs(lam) * np.sqrt(4.0 * rho * dlam ** 2 + (lam + 2.0 * rho * dlam) ** 2)
+        lift, dlift = self._lift(rho)
+        a = np.abs(lift) * np.sqrt(4.0 * rho * dlift ** 2 + (lift + 2.0 * rho * dlift) ** 2)
         return a / abs(self.K[0, 0] * self.K[1, 1])
 
     def scale_at_pixel(self, px):

@@ -11,7 +11,10 @@ Geometric Algebra in Computer Vision and Graphics":
   ``rotor_exp``/``rotor_log`` (§2.1, Theorem 1, §3.4), screw parameters,
   the 5x5 matrix of a versor,
 * :mod:`~raycga.cga.conic` - the conic transform (§4, §4.1), ray-conic
-  intersection and reflection (§4.2, §4.3), :func:`intersect_conic`,
+  intersection and reflection (§4.2, §4.3), all in the paper's frame (mirror
+  axis ``e1``); :func:`intersect_conic` in raycga's local frame (axis ``+z``),
+  converting with ``PAPER_FROM_LOCAL`` (paper ``(e1, e2, e3)`` = local
+  ``(z, x, y)``; :func:`paper_from_local`, :func:`local_from_paper`),
 * :mod:`~raycga.cga.lineimage` - para-catadioptric line images (§5).
 
 Importing builds no tables and compiles nothing; only numpy is needed.
@@ -33,7 +36,8 @@ from .rotors import (rotation, translation, dilation, inversion, invert, rotor_e
                      rotor_log, screw_parameters, Screw, versor_matrix, apply_to_points,
                      rotor_to_quaternion, quaternion_to_rotor, rotor_from_matrix,
                      bivector, bivector_parts, sinc, sinhc)
-from .conic import (conic_matrix, outermorphism_matrix, conic_transform,
+from .conic import (PAPER_FROM_LOCAL, paper_from_local, local_from_paper,
+                    conic_matrix, outermorphism_matrix, conic_transform,
                     conic_transform_inverse, conic_point, conic_point_inverse,
                     unit_sphere, ray_line, ConicHits, conic_ray_hits, intersect_conic)
 from .lineimage import (line_from_plucker, image_ray, reflected_image_ray, LineImage,
@@ -48,6 +52,7 @@ __all__ = [
     "rotor_log", "screw_parameters", "Screw", "versor_matrix", "apply_to_points",
     "rotor_to_quaternion", "quaternion_to_rotor", "rotor_from_matrix",
     "bivector", "bivector_parts", "sinc", "sinhc",
+    "PAPER_FROM_LOCAL", "paper_from_local", "local_from_paper",
     "conic_matrix", "outermorphism_matrix", "conic_transform", "conic_transform_inverse",
     "conic_point", "conic_point_inverse", "unit_sphere", "ray_line", "ConicHits",
     "conic_ray_hits", "intersect_conic",

@@ -13,7 +13,8 @@ and ``eo = (en - ep)/2`` where ``ep^2 = 1, en^2 = -1``.  With ``ep = e``
 and ``en = ebar`` this is ``einf = n`` and ``eo = -nbar/2``, so for
 ``lambda = 1`` our :func:`up` (the paper's eq. 5) is *identical* to
 clifford's ``up`` (same scale of ``einf`` and ``eo``, both normalised so that
-``X . n = -1``), and for general ``lambda``, ``up(x, lam) = clifford_up(x/lam)``.
+``X . n = -1``), and for a general length scale ``lambda`` (the paper's eq. 5),
+``up(x, scale) = clifford_up(x/scale)``.
 
 Examples
 --------
@@ -53,16 +54,16 @@ N = G41.blade("e45")    # e ebar, generator of dilations (§3.4)
 VECTOR_SLICE = slice(1, 6)
 
 
-def up(x, lam: float = 1.0) -> Multivector:
+def up(x, scale: float = 1.0) -> Multivector:
     """Conformal embedding ``F(x)`` of eq. (5).
 
-    ``F(x) = (x^2 n + 2 lam x - lam^2 nbar) / (2 lam^2)``
+    ``F(x) = (x^2 n + 2 scale x - scale^2 nbar) / (2 scale^2)``
 
     Parameters
     ----------
     x : array_like, shape (..., 3)
         Euclidean points.
-    lam : float
+    scale : float
         The length scale lambda of eq. (5).
 
     Returns
@@ -74,17 +75,17 @@ def up(x, lam: float = 1.0) -> Multivector:
     >>> import numpy as np
     >>> print(up(np.zeros(3)))        # the origin is -nbar/2
     -0.5 e4 + 0.5 e5
-    >>> print(up([2.0, 0, 0], lam=2.0))   # = clifford's up(x / lam)
+    >>> print(up([2.0, 0, 0], scale=2.0))   # = clifford's up(x / scale)
     1 e1 + 1 e5
     """
     x = np.asarray(x, dtype=float)
     x2 = np.sum(x * x, axis=-1)
-    lam = float(lam)
+    scale = float(scale)
     d = np.zeros(x.shape[:-1] + (32,))
-    d[..., 1:4] = x / lam
-    # x^2 n/(2 lam^2) - nbar/2 on e and ebar
-    d[..., 4] = x2 / (2 * lam * lam) - 0.5
-    d[..., 5] = x2 / (2 * lam * lam) + 0.5
+    d[..., 1:4] = x / scale
+    # x^2 n/(2 scale^2) - nbar/2 on e and ebar
+    d[..., 4] = x2 / (2 * scale * scale) - 0.5
+    d[..., 5] = x2 / (2 * scale * scale) + 0.5
     return Multivector(G41, d)
 
 
@@ -109,22 +110,22 @@ def euclidean_vector(X: Multivector) -> np.ndarray:
     return X.data[..., 1:4].copy()
 
 
-def down(X: Multivector, lam: float = 1.0) -> np.ndarray:
+def down(X: Multivector, scale: float = 1.0) -> np.ndarray:
     """Inverse embedding ``F^{-1}`` of eq. (6).
 
-    ``F^{-1}(X) = lam S[(X ^ n) . e] / (-X . n)``
+    ``F^{-1}(X) = scale S[(X ^ n) . e] / (-X . n)``
 
     The division by ``-X . n`` makes any multiple of a point (and the
     non-null ``C_alpha(X)`` of §4) acceptable; for ``X . n = -1`` it is 1.
-    ``S`` keeps the spatial part: literally, ``lam (F(x) ^ n) . e`` equals
-    ``x + lam ebar`` (the ``-lam^2 nbar`` term of eq. 5 contributes
-    ``lam ebar``), and §4 says to "extract a spatial vector", which is what
+    ``S`` keeps the spatial part: literally, ``scale (F(x) ^ n) . e`` equals
+    ``x + scale ebar`` (the ``-scale^2 nbar`` term of eq. 5 contributes
+    ``scale ebar``), and §4 says to "extract a spatial vector", which is what
     we return.
 
     Parameters
     ----------
     X : Multivector (vectors)
-    lam : float
+    scale : float
 
     Returns
     -------
@@ -139,7 +140,7 @@ def down(X: Multivector, lam: float = 1.0) -> np.ndarray:
     """
     y = ((X ^ n) | e)
     xn = (X | n).scalar_part()
-    return float(lam) * y.data[..., 1:4] / (-xn)[..., None]
+    return float(scale) * y.data[..., 1:4] / (-xn)[..., None]
 
 
 # ---------------------------------------------------------------- Table 1

@@ -28,6 +28,32 @@ cross-section is the conic of eccentricity ``alpha`` with a focus at the
 origin (§4 list), and a conic placed by a versor ``V`` (rotor times
 dilation) is ``{V C_alpha(X) ~V : X on the unit sphere}``.
 
+Axis convention: the paper's frame and raycga's local frame
+-----------------------------------------------------------
+The paper puts the mirror axis along ``e1``: the conic transform of §4 acts
+through ``X . e1``, the §4 list rotates the conic "about ``e1``" (the
+paraboloid ``2 x . e1 = (x . e2)^2 + (x . e3)^2 - 1``), §4.1's
+``F^{-1}(C_alpha(F(a_i e_i))) = a_i / (1 - alpha a_i) e_i`` and §5's
+para-catadioptric camera (orthographic along ``e1``, image point
+``x e2 + y e3``, eqs. 13-16) all use it.  The rest of raycga (the plugins,
+:mod:`raycga.geometry`) puts the axis along local ``+z``.  The one
+conversion is the rotation (a cyclic permutation, determinant +1)
+:data:`PAPER_FROM_LOCAL`::
+
+    paper (e1, e2, e3) = local (z, x, y)      y_paper = PAPER_FROM_LOCAL @ y_local
+
+applied to ``(..., 3)`` arrays by :func:`paper_from_local` and, inverse,
+:func:`local_from_paper`.  With it the local quadric is
+``|p| - alpha p_z = ell`` (polar angle ``theta`` from ``+z``).
+
+* Paper frame (``e1`` axis): the algebra of §4-§4.3, :func:`conic_matrix`,
+  :func:`conic_transform`, :func:`conic_point`, :func:`unit_sphere`,
+  :func:`conic_ray_hits` (and :mod:`raycga.cga.lineimage`, §5).
+* raycga's local frame (``+z`` axis): :func:`intersect_conic`, whose
+  ``local_from_world`` and ``theta_range`` mean what the plugins' ``to_world`` and
+  ``theta_min``/``theta_max`` mean; it converts with
+  :data:`PAPER_FROM_LOCAL` internally.
+
 Examples
 --------
 >>> import numpy as np
@@ -36,6 +62,9 @@ Examples
 >>> y = down(conic_transform(up(x), 0.5))
 >>> y, round(float(np.linalg.norm(y) - 0.5 * y[0]), 12)   # on |y| - alpha y1 = 1
 (array([0.85714286, 1.14285714, 0.        ]), 1.0)
+>>> p = local_from_paper(y)                     # the same point, axis along +z
+>>> p, round(float(np.linalg.norm(p) - 0.5 * p[2]), 12)   # on |p| - alpha p_z = 1
+(array([1.14285714, 0.        , 0.85714286]), 1.0)
 """
 
 from __future__ import annotations
@@ -51,15 +80,55 @@ from .conformal import (G41, I, n, nbar, up, down, sphere, meet, point_pair_poin
 from .rotors import dilation, rotor_from_matrix
 
 __all__ = [
+    "PAPER_FROM_LOCAL", "paper_from_local", "local_from_paper",
     "conic_matrix", "outermorphism_matrix", "conic_transform", "conic_transform_inverse",
     "conic_point", "conic_point_inverse", "unit_sphere", "ray_line",
     "ConicHits", "conic_ray_hits", "intersect_conic",
 ]
 
 
-def conic_matrix(alpha: float) -> np.ndarray:
-    """5x5 matrix of the conic transform ``K_alpha`` on R^{4,1} (§4).
+#: Rotation from raycga's local frame (mirror axis ``+z``) to the paper's
+#: frame (axis ``e1``, §4): ``y_paper = PAPER_FROM_LOCAL @ y_local``, i.e.
+#: paper ``(e1, e2, e3)`` = local ``(z, x, y)``.  Read-only.
+PAPER_FROM_LOCAL = np.array([[0.0, 0.0, 1.0],
+                             [1.0, 0.0, 0.0],
+                             [0.0, 1.0, 0.0]])
+PAPER_FROM_LOCAL.setflags(write=False)
 
+
+def paper_from_local(v) -> np.ndarray:
+    """Vectors or points from raycga's local frame (axis ``+z``) to the paper's (axis ``e1``).
+
+    ``(..., 3) -> (..., 3)``: ``(x, y, z) -> (z, x, y)``, i.e.
+    ``PAPER_FROM_LOCAL @ v`` (see the module docstring).
+
+    Examples
+    --------
+    >>> paper_from_local([0.0, 0.0, 1.0])          # the local axis is e1
+    array([1., 0., 0.])
+    >>> paper_from_local([[1.0, 2.0, 3.0]])
+    array([[3., 1., 2.]])
+    """
+    return np.asarray(v, dtype=float) @ PAPER_FROM_LOCAL.T
+
+
+def local_from_paper(v) -> np.ndarray:
+    """Inverse of :func:`paper_from_local`: ``(e1, e2, e3)`` components to local ``(x, y, z)``.
+
+    Examples
+    --------
+    >>> local_from_paper([1.0, 0.0, 0.0])          # e1 is the local +z
+    array([0., 0., 1.])
+    >>> local_from_paper(paper_from_local([1.0, 2.0, 3.0]))
+    array([1., 2., 3.])
+    """
+    return np.asarray(v, dtype=float) @ PAPER_FROM_LOCAL
+
+
+def conic_matrix(alpha: float) -> np.ndarray:
+    """5x5 matrix of the conic transform ``K_alpha`` on R^{4,1} (§4), paper frame.
+
+    In the paper's frame (axis ``e1``, see :data:`PAPER_FROM_LOCAL`).
     Columns are the images of ``e1, e2, e3, e, ebar``.  Only the first
     column differs from the identity: ``e1 -> e1 + (alpha/2) nbar`` with
     ``nbar = e - ebar``.  ``conic_matrix(-alpha)`` is the inverse.
@@ -100,8 +169,9 @@ def outermorphism_matrix(M: np.ndarray) -> np.ndarray:
 
 
 def conic_transform(X: Multivector, alpha: float) -> Multivector:
-    """``C_alpha`` (with ``beta = 1``) on vectors and blades (§4, §4.1).
+    """``C_alpha`` (with ``beta = 1``) on vectors and blades (§4, §4.1), paper frame.
 
+    In the paper's frame (axis ``e1``, see :data:`PAPER_FROM_LOCAL`).
     Vectors: ``X + (alpha/2)(X . e1) nbar``; blades: the outermorphism,
     ``C(X1 ^ .. ^ Xk) = C(X1) ^ .. ^ C(Xk)``.  Normalise points afterwards
     with :func:`~raycga.cga.conformal.normalise_point` (or just call
@@ -126,13 +196,23 @@ def conic_transform_inverse(X: Multivector, alpha: float) -> Multivector:
 
 
 def conic_point(x, alpha: float) -> np.ndarray:
-    """Euclidean form of ``F^{-1}(C_alpha(F(x)))``: ``x / (1 - alpha x1)`` (§4.1)."""
+    """Euclidean form of ``F^{-1}(C_alpha(F(x)))``: ``x / (1 - alpha x1)`` (§4.1).
+
+    In the paper's frame: ``x1 = x . e1`` is the axis component (for raycga's
+    local frame, axis ``+z``, wrap with :func:`paper_from_local` /
+    :func:`local_from_paper`).
+
+    Examples
+    --------
+    >>> conic_point([0.5, 1.0, 0.0], 1.0)
+    array([1., 2., 0.])
+    """
     x = np.asarray(x, dtype=float)
     return x / (1.0 - alpha * x[..., :1])
 
 
 def conic_point_inverse(y, alpha: float) -> np.ndarray:
-    """Euclidean form of the inverse: ``y / (1 + alpha y1)``."""
+    """Euclidean form of the inverse: ``y / (1 + alpha y1)`` (paper frame, ``y1 = y . e1``)."""
     y = np.asarray(y, dtype=float)
     return y / (1.0 + alpha * y[..., :1])
 
@@ -150,12 +230,18 @@ def ray_line(origins, directions) -> Multivector:
 
 
 class ConicHits(NamedTuple):
-    """Result of :func:`conic_ray_hits` (batch shape ``(N,)``)."""
+    """Ray-conic hits: the result of :func:`conic_ray_hits` and :func:`intersect_conic`.
+
+    Batch shape ``(N,)``; every vector and blade is in world coordinates
+    (whatever frame convention the caller used to place the conic).  Read
+    the fields by name (``res.hit``, ``res.t``, ...), as pbrt-v4's
+    ``QuadricIntersection``.
+    """
 
     hit: np.ndarray            #: bool, a valid intersection with ``t > t_min``
     t: np.ndarray              #: ray parameter of the nearest hit (inf if none)
     points: np.ndarray         #: (N, 3) hit points (nan if none)
-    normals: np.ndarray        #: (N, 3) unit normals, towards ``|y| - a y1 > ell``
+    normals: np.ndarray        #: (N, 3) unit normals, away from the focus's side of the conic
     reflected: np.ndarray      #: (N, 3) unit reflected directions
     tangent_planes: Multivector  #: world tangent planes ``Phi`` (4-blades)
     reflected_lines: Multivector  #: ``L' = Phi L Phi`` (3-blades)
@@ -167,12 +253,14 @@ def conic_ray_hits(origins, directions, alpha: float, V: Multivector | None = No
                    t_min: float = 0.0, theta_range=None) -> ConicHits:
     """Ray-conic intersection (§4.2) and reflection (§4.3) in the algebra.
 
-    The conic is ``{V C_alpha(X) ~V : X on the unit sphere}`` for a versor
-    ``V`` (rotor, or rotor times dilation; ``None`` = identity), i.e. the
-    sheet ``|y| - alpha y1 = 1`` of the local quadric (for ``alpha > 1`` the
-    other sheet, ``= -1``, which the unit sphere points with
-    ``1 - alpha x1 < 0`` map to, is excluded, and so is the point at
-    infinity).
+    Paper frame: the conic is ``{V C_alpha(X) ~V : X on the unit sphere}``
+    for a versor ``V`` (rotor, or rotor times dilation; ``None`` =
+    identity), i.e. ``~V`` maps world to the paper's frame (axis ``e1``),
+    where the conic is the sheet ``|y| - alpha y1 = 1`` of the quadric (for
+    ``alpha > 1`` the other sheet, ``= -1``, which the unit sphere points
+    with ``1 - alpha x1 < 0`` map to, is excluded, and so is the point at
+    infinity).  :func:`intersect_conic` is the same in raycga's local frame
+    (axis ``+z``).
 
     Steps, all on multivectors batched over the rays:
 
@@ -199,9 +287,10 @@ def conic_ray_hits(origins, directions, alpha: float, V: Multivector | None = No
         Hits with ``t <= t_min`` are ignored.
     theta_range : (float, float), optional
         Keep only the patch whose polar angle seen from the focus, measured
-        from ``e1``, lies in ``[theta_min, theta_max]`` degrees (a mirror
-        patch, as the plugins' ``theta_min``/``theta_max``).  C_alpha keeps
-        directions from the origin, so this is tested on ``A'``.
+        from the paper's axis ``e1``, lies in ``[theta_min, theta_max]``
+        degrees (a mirror patch, as the plugins' ``theta_min``/``theta_max``
+        from local ``+z``).  C_alpha keeps directions from the origin, so
+        this is tested on ``A'``.
 
     Returns
     -------
@@ -265,66 +354,80 @@ def conic_ray_hits(origins, directions, alpha: float, V: Multivector | None = No
                      np.stack(cands), cand_t)
 
 
-def _placement(ell: float, to_local) -> Multivector:
-    """Versor ``V`` with world conic ``V C_alpha(unit sphere) ~V``."""
+def _placement(ell: float, local_from_world) -> Multivector:
+    """Versor ``V`` with world conic ``V C_alpha(unit sphere) ~V``.
+
+    ``local_from_world`` is raycga's world-to-local transform (axis ``+z``); ``~V``
+    maps world to the paper's frame: the rigid part is
+    ``rotor(PAPER_FROM_LOCAL) * R_local``, then the dilation by ``1/ell``.
+    """
     D = dilation(-np.log(float(ell)))          # scales by ell
-    if to_local is None:
-        return D
-    if isinstance(to_local, Multivector):
-        R_loc = to_local
-    else:
-        R_loc = rotor_from_matrix(np.asarray(to_local, dtype=float))
-    return R_loc.reverse() * D
+    R_paper = rotor_from_matrix(PAPER_FROM_LOCAL)     # local (+z axis) -> paper (e1 axis)
+    if local_from_world is not None:
+        if isinstance(local_from_world, Multivector):
+            R_loc = local_from_world
+        else:
+            R_loc = rotor_from_matrix(np.asarray(local_from_world, dtype=float))
+        R_paper = R_paper * R_loc
+    return R_paper.reverse() * D
 
 
-def intersect_conic(origins, directions, alpha: float, ell: float, to_local=None,
-                    t_min: float = 0.0, theta_range=None):
+def intersect_conic(origins, directions, alpha: float, ell: float, local_from_world=None,
+                    t_min: float = 0.0, theta_range=None) -> ConicHits:
     """Reference ray-conic intersection for the Mitsuba shape plugin.
 
-    The surface is, in local coordinates ``y = to_local(x)``, the sheet
-    ``|y| - alpha y1 = ell`` of the quadric of revolution about ``e1`` with a
-    focus at the origin, eccentricity ``alpha`` and semi-latus rectum
-    ``ell``.  Computed through the CGA objects (:func:`conic_ray_hits`: a
-    meet with the unit sphere after ``C_alpha^{-1}``), in float64.
+    raycga's frame convention (as the plugins): in local coordinates
+    ``y = local_from_world(x)`` the surface is the sheet ``|y| - alpha y_z = ell`` of
+    the quadric of revolution about local ``+z`` with a focus at the origin,
+    eccentricity ``alpha`` and semi-latus rectum ``ell``, i.e.
+    ``r(theta) = ell / (1 - alpha cos theta)`` with ``theta`` from ``+z``.
+    Internally the local frame is rotated to the paper's (axis ``e1``) with
+    :data:`PAPER_FROM_LOCAL` and the intersection is computed through the
+    CGA objects (:func:`conic_ray_hits`: a meet with the unit sphere after
+    ``C_alpha^{-1}``), in float64.
 
     Parameters
     ----------
     origins, directions : ndarray, shape (N, 3)
-        Rays ``o + t d`` (``d`` need not be unit; ``t`` is in units of ``d``).
+        World rays ``o + t d`` (``d`` need not be unit; ``t`` is in units of ``d``).
     alpha : float
         Eccentricity (0 sphere, <1 ellipsoid, 1 paraboloid, >1 hyperboloid).
     ell : float
         Semi-latus rectum (the scale: a dilation by ``ell``).
-    to_local : None, (4, 4) ndarray or Multivector
-        Rigid world-to-local transform, as an affine matrix
-        ``y = M[:3,:3] x + M[:3,3]`` or as a rotor ``R`` (``Y = R X ~R``).
+    local_from_world : None, (4, 4) ndarray or Multivector
+        Rigid world-to-local transform into raycga's local frame (axis
+        ``+z``; the inverse of the plugins' rigid ``to_world``), as an affine
+        matrix ``y = M[:3,:3] x + M[:3,3]`` or as a rotor ``R``
+        (``Y = R X ~R``).  ``None``: world is the local frame.
     t_min : float
         Only hits with ``t > t_min`` count.
     theta_range : (float, float), optional
-        The mirror patch, in degrees from ``e1`` seen from the focus (see
-        :func:`conic_ray_hits`).
+        The mirror patch ``theta_min <= theta <= theta_max``, in degrees from
+        local ``+z`` seen from the focus (the plugins' ``theta_min`` /
+        ``theta_max``).
 
     Returns
     -------
-    hit : ndarray of bool, (N,)
-    t : ndarray, (N,)
-        Nearest ray parameter ``> t_min`` (``inf`` where no hit).
-    points : ndarray, (N, 3)
-    normals : ndarray, (N, 3)
-        Unit normals towards ``|y| - alpha y1 > ell`` (away from the focus
-        side), in world coordinates.
-    reflected : ndarray, (N, 3)
-        Unit reflected directions (``L' = Phi L Phi``).
+    ConicHits
+        All in world coordinates; read by name.  ``hit`` (N,) bool; ``t``
+        (N,) nearest ray parameter ``> t_min`` (``inf`` where no hit);
+        ``points`` (N, 3); ``normals`` (N, 3) unit normals towards
+        ``|y| - alpha y_z > ell`` (away from the focus's side); ``reflected``
+        (N, 3) unit reflected directions (``L' = Phi L Phi``); and the
+        algebra's objects (``tangent_planes``, ``reflected_lines``) and both
+        candidates (``candidates``, ``candidate_t``).
 
     Examples
     --------
     >>> import numpy as np
-    >>> hit, t, p, nrm, r = intersect_conic([[5.0, 0.5, 0.0]], [[-1.0, 0, 0]], 1.0, 1.0)
-    >>> # paraboloid 2 y1 = y2^2 + y3^2 - 1: an axial ray from inside hits at
-    >>> # y1 = -0.375 and is reflected through the focus (the origin)
-    >>> bool(hit[0]), round(float(t[0]), 12), np.round(r[0] * np.linalg.norm(p[0]), 12) + 0.0
-    (True, 5.375, array([ 0.375, -0.5  ,  0.   ]))
+    >>> res = intersect_conic([[0.5, 0.0, 5.0]], [[0, 0, -1.0]], 1.0, 1.0)
+    >>> # paraboloid 2 z = x^2 + y^2 - 1: an axial ray from inside hits at
+    >>> # z = -0.375 and is reflected through the focus (the origin)
+    >>> bool(res.hit[0]), round(float(res.t[0]), 12)
+    (True, 5.375)
+    >>> p, r = res.points[0], res.reflected[0]
+    >>> np.round(p, 12) + 0.0, bool(np.allclose(r, -p / np.linalg.norm(p)))
+    (array([ 0.5  ,  0.   , -0.375]), True)
     """
-    V = _placement(ell, to_local)
-    res = conic_ray_hits(origins, directions, alpha, V, t_min=t_min, theta_range=theta_range)
-    return res.hit, res.t, res.points, res.normals, res.reflected
+    V = _placement(ell, local_from_world)
+    return conic_ray_hits(origins, directions, alpha, V, t_min=t_min, theta_range=theta_range)

@@ -527,7 +527,7 @@ def versor_matrix(V: Multivector) -> np.ndarray:
     return np.stack(cols, axis=-1)
 
 
-def apply_to_points(V: Multivector, x, lam: float = 1.0) -> np.ndarray:
+def apply_to_points(V: Multivector, x, scale: float = 1.0) -> np.ndarray:
     """``down(V up(x) ~V)`` for a batch of Euclidean points, via the 5x5 matrix.
 
     ``up``, the linear action ``M`` of the versor on R^{4,1} and ``down``
@@ -542,7 +542,7 @@ def apply_to_points(V: Multivector, x, lam: float = 1.0) -> np.ndarray:
         A single versor (rotor, dilation, inversion, ...) or a batch
         broadcastable against ``x[..., 0]``.
     x : array_like, shape (..., 3)
-    lam : float
+    scale : float
         Length scale of eq. (5).
 
     Examples
@@ -555,11 +555,11 @@ def apply_to_points(V: Multivector, x, lam: float = 1.0) -> np.ndarray:
     """
     x = np.asarray(x, dtype=float)
     M = versor_matrix(V)
-    # up(x) = x/lam + (x^2/(2 lam^2)) n - nbar/2, so M up(x) = A x + b x^2 + c
-    A = M[..., :, :3] / lam
-    b = (M[..., :, 3] + M[..., :, 4]) / (2.0 * lam * lam)
+    # up(x) = x/scale + (x^2/(2 scale^2)) n - nbar/2, so M up(x) = A x + b x^2 + c
+    A = M[..., :, :3] / scale
+    b = (M[..., :, 3] + M[..., :, 4]) / (2.0 * scale * scale)
     c = 0.5 * (M[..., :, 4] - M[..., :, 3])
-    # down: lam * spatial / (-Y.n), -Y.n = Y5 - Y4
+    # down: scale * spatial / (-Y.n), -Y.n = Y5 - Y4
     rows = np.concatenate([A[..., :3, :], (A[..., 4:5, :] - A[..., 3:4, :])], axis=-2)
     bb = np.concatenate([b[..., :3], b[..., 4:5] - b[..., 3:4]], axis=-1)
     cc = np.concatenate([c[..., :3], c[..., 4:5] - c[..., 3:4]], axis=-1)
@@ -573,8 +573,8 @@ def apply_to_points(V: Multivector, x, lam: float = 1.0) -> np.ndarray:
             w = cc[3]                               # = 1/k for a normalised versor
             # As (3, 3) @ (3, N): OpenBLAS runs an (N, 3) @ (3, 3) product (inner
             # dimension 3) up to 30x slower, and erratically so on a busy machine.
-            Y = (rows[:3] * (lam / w)) @ x.reshape(-1, 3).T
-            Y += (cc[:3] * (lam / w))[:, None]
+            Y = (rows[:3] * (scale / w)) @ x.reshape(-1, 3).T
+            Y += (cc[:3] * (scale / w))[:, None]
             return Y.T.reshape(x.shape)
         Y = (rows @ x.reshape(-1, 3).T).T.reshape(x.shape[:-1] + (4,))   # see above
         Y += np.einsum("...i,...i->...", x, x)[..., None] * bb
@@ -582,7 +582,7 @@ def apply_to_points(V: Multivector, x, lam: float = 1.0) -> np.ndarray:
     else:
         Y = (np.einsum("...ij,...j->...i", rows, x)
              + np.einsum("...i,...i->...", x, x)[..., None] * bb + cc)
-    return lam * Y[..., :3] / Y[..., 3:4]
+    return scale * Y[..., :3] / Y[..., 3:4]
 
 
 # ----------------------------------------------------------- quaternions

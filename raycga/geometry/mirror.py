@@ -11,9 +11,9 @@ The mirror's *local frame* has the focus ``F1`` at the origin and the mirror
 axis along ``+z``.  (The paper, §4, puts the axis along ``e1``; raycga maps the
 paper's ``(e1, e2, e3)`` to local ``(z, x, y)`` everywhere, and
 :mod:`raycga.cga.conic`, which follows the paper, says so where it converts:
-:func:`raycga.geometry.frames.paper_from_local`.)  The surface is the conic of
+:func:`raycga.cga.conic.paper_from_local`.)  The surface is the conic of
 revolution of eccentricity ``alpha`` and semi-latus rectum ``ell`` with a focus
-at the origin, in polar form about the focus (eq. 17's image of the unit
+at the origin, in polar form about the focus (§4: the image of the unit
 sphere under the conic transform ``C_alpha``, scaled by ``ell``)::
 
     r(theta) = ell / (1 - alpha cos theta)         |p| = ell + alpha p_z
@@ -62,7 +62,7 @@ def polar_radius(cos_t, sin_t, alpha):
 
 def sphere_to_conic(y, alpha):
     """``c_alpha``: unit-sphere point(s) ``y`` -> the conic, ``p = y / (1 -
-    alpha y_z)`` (eq. 17 with the axis along ``+z``); as ``conic.h``'s."""
+    alpha y_z)`` (§4, with the axis along ``+z``); as ``conic.h``'s."""
     y = np.asarray(y, dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
         return y / (1.0 - alpha * y[..., 2:3])

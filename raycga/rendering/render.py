@@ -39,8 +39,8 @@ def parse_resolution(text: str) -> tuple[int, int]:
     """'WxH' -> (W, H), both positive."""
     try:
         w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise UsageError(f"resolution must be WxH with positive integers (got '{text}')") from None
+    except ValueError as e:
+        raise UsageError(f"resolution must be WxH with positive integers (got '{text}')") from e
     if w <= 0 or h <= 0 or w > 65536 or h > 65536:
         raise UsageError(f"resolution must be WxH with 1 <= W, H <= 65536 (got '{text}')")
     return w, h

@@ -68,8 +68,8 @@ __all__ = ["para", "hyper", "ellipsoidal", "spherical", "displaced", "shape_rig"
 def _vec3(name, value):
     try:
         v = np.asarray(value, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected 3 numbers, got {value!r}") from None
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{name}: expected 3 numbers, got {value!r}") from e
     if v.size != 3 or not np.all(np.isfinite(v)):
         raise ValueError(f"{name}: expected 3 finite numbers, got {value!r}")
     return v
@@ -80,8 +80,8 @@ def _resolution(resolution):
         resolution = (int(resolution), int(resolution))
     try:
         W, H = resolution
-    except (TypeError, ValueError):
-        raise ValueError(f"resolution: expected N or (W, H), got {resolution!r}") from None
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"resolution: expected N or (W, H), got {resolution!r}") from e
     for v in (W, H):
         if isinstance(v, bool) or not isinstance(v, (Integral, np.integer)) or not 1 <= v <= 65536:
             raise ValueError(f"resolution: expected positive integers <= 65536, got {resolution!r}")

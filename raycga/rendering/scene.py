@@ -74,18 +74,18 @@ def _find_mirror(scene, kinds=("Paraboloid",)):
     return mirrors[0], mi.traverse(mirrors[0])
 
 
-def _local_sensor_rays(sensor, to_local, positions):
-    """Origins and (unnormalised) directions, in the mirror frame ``to_local``,
+def _local_sensor_rays(sensor, local_from_world, positions):
+    """Origins and (unnormalised) directions, in the mirror frame ``local_from_world``,
     of a Mitsuba sensor's rays at film positions in ``[0, 1]^2``."""
     O, D = [], []
     for c in positions:
         ray, _ = sensor.sample_ray(0.0, 0.5, mi.ScalarPoint2f(c), mi.ScalarPoint2f(0.5, 0.5))
-        O.append((to_local @ np.append(np.array(ray.o, dtype=np.float64).ravel(), 1.0))[:3])
-        D.append(to_local[:3, :3] @ np.array(ray.d, dtype=np.float64).ravel())
+        O.append((local_from_world @ np.append(np.array(ray.o, dtype=np.float64).ravel(), 1.0))[:3])
+        D.append(local_from_world[:3, :3] @ np.array(ray.d, dtype=np.float64).ravel())
     return np.array(O), np.array(D)
 
 
-def _pinhole(sensor, to_local, W, H, n=5):
+def _pinhole(sensor, local_from_world, W, H, n=5):
     """The pinhole of a perspective sensor, read off its own rays, in the mirror frame.
 
     Returns ``(K, R, c)``: intrinsics (continuous pixels), rotation local ->
@@ -96,7 +96,7 @@ def _pinhole(sensor, to_local, W, H, n=5):
     """
     g = (np.arange(n) + 0.5) / n
     pos = np.array([(x, y) for y in g for x in g])
-    O, D = _local_sensor_rays(sensor, to_local, pos)
+    O, D = _local_sensor_rays(sensor, local_from_world, pos)
     D = D / np.linalg.norm(D, axis=1, keepdims=True)
     # centre: least-squares point of the ray lines
     P = np.eye(3)[None] - D[:, :, None] * D[:, None, :]

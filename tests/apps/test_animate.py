@@ -284,7 +284,7 @@ def test_hyper_catadioptric_rig_sequence(tmp_path):
         M[:3, 3] = tx[k]
         uc = UnifiedCamera.hyper(cam["eccentricity"], cam["semi_latus_rectum"], (32, 32),
                                       fov=cam["fov_deg"], theta_min=cam["theta_min_deg"],
-                                      theta_max=cam["theta_max_deg"], to_world=M)
+                                      theta_max=cam["theta_max_deg"], world_from_local=M)
         d = rng.normal(size=(50, 3))
         d[:, 2] = -np.abs(d[:, 2])
         d /= np.linalg.norm(d, axis=1, keepdims=True)

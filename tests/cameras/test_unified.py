@@ -63,20 +63,20 @@ def rigs(seed, n=4):
                 tmin = math.degrees(math.acos(1 / a)) + float(rng.uniform(1, 20))
                 f = rim_focal(a, ell, tmin, float(rng.uniform(0.25, 0.8)) * W)
                 yield kind, (UnifiedCamera.hyper(a, ell, (W, H), f=f, theta_min=tmin,
-                                                      to_world=tw),
-                             TracedRig(a, ell, (W, H), f=f, theta_min=tmin, to_world=tw))
+                                                      world_from_local=tw),
+                             TracedRig(a, ell, (W, H), f=f, theta_min=tmin, world_from_local=tw))
             elif kind == "ellipsoidal":
                 a = float(rng.uniform(0.02, 0.98))
                 tmin = float(rng.uniform(60, 120))
                 f = rim_focal(a, ell, max(tmin, 180 - tmin), float(rng.uniform(0.25, 0.8)) * W)
                 yield kind, (UnifiedCamera.ellipsoidal(a, ell, (W, H), f=f, theta_min=tmin,
-                                                       to_world=tw),
-                             TracedRig(a, ell, (W, H), f=f, theta_min=tmin, to_world=tw))
+                                                       world_from_local=tw),
+                             TracedRig(a, ell, (W, H), f=f, theta_min=tmin, world_from_local=tw))
             else:
                 width = float(rng.uniform(1.0, 10.0)) * ell
                 tmin = float(rng.uniform(15, 60))
-                yield kind, (UnifiedCamera.para(ell, width, (W, H), theta_min=tmin, to_world=tw),
-                             TracedRig(1.0, ell, (W, H), width=width, theta_min=tmin, to_world=tw))
+                yield kind, (UnifiedCamera.para(ell, width, (W, H), theta_min=tmin, world_from_local=tw),
+                             TracedRig(1.0, ell, (W, H), width=width, theta_min=tmin, world_from_local=tw))
 
 
 # ----------------------------------------------------------------------------
@@ -405,12 +405,12 @@ def test_camera_from_sensor_params():
     cam = camera_from_sensor_params({**base, "eccentricity": 2.0, "theta_min": 70.0,
                                      "perspective": True, "fov": 50.0,
                                      "camera_position": [0, 0, second_focus(2.0, 0.8)]}, (W, H))
-    ref = UnifiedCamera.hyper(2.0, 0.8, (W, H), fov=50.0, theta_min=70.0, to_world=tw)
+    ref = UnifiedCamera.hyper(2.0, 0.8, (W, H), fov=50.0, theta_min=70.0, world_from_local=tw)
     np.testing.assert_allclose(cam.K, ref.K, rtol=1e-15)
     assert cam.rig == "hyper" and cam.xi == ref.xi
     cam = camera_from_sensor_params({**base, "eccentricity": 0.5, "theta_min": 100.0,
                                      "perspective": True, "fov": 70.0}, (W, H))
-    ref = UnifiedCamera.ellipsoidal(0.5, 0.8, (W, H), fov=70.0, theta_min=100.0, to_world=tw)
+    ref = UnifiedCamera.ellipsoidal(0.5, 0.8, (W, H), fov=70.0, theta_min=100.0, world_from_local=tw)
     np.testing.assert_allclose(cam.K, ref.K, rtol=1e-15)
     np.testing.assert_array_equal(cam.cam_from_local, ref.cam_from_local)
     assert (cam.theta_min, cam.theta_max) == (0.0, 80.0)

@@ -48,10 +48,10 @@ def test_paraboloid_plugin_matches_the_cga_reference(variant):
                               "to_world": mi.ScalarTransform4f(to_world.tolist())})
         # CGA: the same mirror as a rigid placement and a semi-latus rectum L
         to_local = np.linalg.inv(rigid)              # raycga's local frame, axis +z
-        ref = cga.intersect_conic(o, d, 1.0, L, to_local=to_local, theta_range=(30.0, 180.0))
+        ref = cga.intersect_conic(o, d, 1.0, L, local_from_world=to_local, theta_range=(30.0, 180.0))
         hit_ref, t, p, nrm, refl = ref.hit, ref.t, ref.points, ref.normals, ref.reflected
         # rays near the rim (either candidate, whole conic) may decide differently in float32
-        cand = cga.intersect_conic(o, d, 1.0, L, to_local=to_local).candidates
+        cand = cga.intersect_conic(o, d, 1.0, L, local_from_world=to_local).candidates
         cos_c = []
         for c in cand:
             loc = (np.linalg.inv(rigid) @ np.c_[c, np.ones(len(c))].T).T[:, :3]
@@ -109,7 +109,7 @@ def test_catadioptric_sensor_rays_match_the_cga_reference():
         o_loc = np.c_[xl, yl, np.full_like(xl, -10 * ell)]
         o_w = (to_world @ np.c_[o_loc, np.ones(len(o_loc))].T).T[:, :3]
         d_w = np.tile(rigid[:3, 2], (len(o_w), 1))
-        ref = cga.intersect_conic(o_w, d_w, 1.0, scale * ell, to_local=np.linalg.inv(rigid))
+        ref = cga.intersect_conic(o_w, d_w, 1.0, scale * ell, local_from_world=np.linalg.inv(rigid))
         hit, p, refl = ref.hit, ref.points, ref.reflected
         loc = (np.linalg.inv(to_world) @ np.c_[p, np.ones(len(p))].T).T[:, :3]
         inside = hit & (loc[:, 2] / np.linalg.norm(loc, axis=1) <= np.cos(np.radians(40.0)))

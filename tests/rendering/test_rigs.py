@@ -198,7 +198,7 @@ def test_central_rig_matches_the_cga_reference(alpha, ell, tmin):
     s = rng.uniform(0, 1, (3000, 2))
     o, d, w = sample(cam, s)
     dc = pinhole(s, c, float(mi.traverse(cam)["fov"]), W, H)
-    # world = the mirror's local frame (axis +z): to_local=None
+    # world = the mirror's local frame (axis +z): local_from_world=None
     ref = cga.intersect_conic(np.tile(c, (len(s), 1)), dc, alpha, ell, theta_range=(tmin, 180.0))
     hit, p, refl = ref.hit, ref.points, ref.reflected
     th = np.degrees(np.arccos(np.clip(p[:, 2] / np.linalg.norm(p, axis=1), -1, 1)))
