@@ -36,8 +36,12 @@ $(BUILT): $(DEPS) $(SOURCES)
 
 install: $(BUILT)
 
+# The demo, then the studies of validation/ on its renders (the second also
+# checks the camera files the first one writes).
 demo: $(BUILT)
 	$(BIN)/python -m raycga demo --out renders
+	$(BIN)/python validation/line_images.py --renders renders --out validation/line_images.md
+	$(BIN)/python validation/omnidir_opencv.py --renders renders --out validation/omnidir_opencv.md
 
 test: $(BUILT)
 	$(BIN)/python -m pytest -q --doctest-modules tests raycga

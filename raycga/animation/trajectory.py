@@ -7,7 +7,7 @@ is the ``catadioptric`` rig, interpolates the key poses with one of
 
     OUT/frame_0000.exr, OUT/frame_0000.png, ...   the frames (EXR data, PNG preview)
     OUT/frame_0000.omnidir.json, ...              each frame's unified camera model
-                                                  (cv2.omnidir, raycga.omnidir)
+                                                  (cv2.omnidir, raycga.cameras.opencv)
     OUT/groundtruth.txt                           the pose of every frame (TUM format)
     OUT/camera.json                               the rig's camera model + conventions
 
@@ -17,7 +17,7 @@ sequence behind.
 
 Frame conventions
 -----------------
-*Camera frame* = the rig's mirror frame (see :mod:`raycga.catadioptric`):
+*Camera frame* = the rig's mirror frame (see :mod:`raycga.geometry.mirror`):
 origin at the mirror's focus (the single effective viewpoint), ``+z`` along
 the mirror axis from the vertex through the focus (the orthographic camera
 looks along ``+z`` at the convex side of the mirror, so the image centre sees

@@ -661,7 +661,7 @@ class UnifiedCamera(MirrorFrame):
         Closed form: ``|d v/dx x d v/dy| = lift sqrt(4 rho lift'**2 + (lift + 2
         rho lift')**2)`` (``rho = |m|**2``) divided by ``|det K_2|``; for ``xi = 1``
         this is ``(2 / (gamma (1 + rho)))**2``, the inverse square of the
-        conformal scale of :meth:`ParaCatadioptricCamera.scale_at_pixel`.
+        conformal scale ``gamma (1 + rho) / 2`` of the para-catadioptric rig (stereographic).
 
         Examples
         --------
@@ -818,7 +818,8 @@ class UnifiedCamera(MirrorFrame):
             Samples of the arc used to find the visible intervals (default:
             about 8 per pixel of arc, at least 256).
         degenerate_tol : float
-            Threshold on ``|n_z|`` below which the image is a straight line.
+            Threshold on ``|n_z|`` (``n``: the unit moment ``M / |M|`` of the line)
+            below which the image is a straight line (``M_z ~ 0``).
 
         Returns
         -------
@@ -831,7 +832,7 @@ class UnifiedCamera(MirrorFrame):
         >>> li.kind, len(li.visible), li.degenerate
         ('hyperbola', 1, False)
         >>> cam.line_image([1.0, 0.0, -1.0], [1.0, 0.0, 1.0]).reason
-        'line plane contains the mirror axis (n_z ~ 0): image is a straight line'
+        'line plane contains the mirror axis (M_z ~ 0): image is a straight line'
         """
         a = self.points_to_local(np.asarray(p0, dtype=np.float64))
         b = self.points_to_local(np.asarray(p1, dtype=np.float64))
@@ -846,7 +847,7 @@ class UnifiedCamera(MirrorFrame):
         psi_end = float(np.arctan2(np.dot(b, e_b), np.dot(b, e_a)))
         if abs(n[2]) <= degenerate_tol:
             return LineImage(np.full((3, 3), nan), "degenerate", nan, nan, nan, True,
-                                  "line plane contains the mirror axis (n_z ~ 0): image is a "
+                                  "line plane contains the mirror axis (M_z ~ 0): image is a "
                                   "straight line", n, e_a, e_b, psi_end, a, b, [], [], self)
         C = self.conic_from_normal(n)
         kind = conic_type(C)

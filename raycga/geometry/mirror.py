@@ -134,7 +134,10 @@ class ConicMirror:
         closed = a < 1.0                  # theta = 0 is on the surface (ellipse, sphere)
         if not (math.isfinite(tmin) and math.isfinite(tmax)
                 and (tmin >= 0.0 if closed else tmin > limit) and tmin < tmax <= 180.0):
-            which = "theta_min" if not (tmin >= 0.0 if closed else tmin > limit) else "theta_max"
+            # theta_min is at fault when no theta_max could make it valid
+            tmin_ok = (math.isfinite(tmin) and (tmin >= 0.0 if closed else tmin > limit)
+                       and tmin < 180.0)
+            which = "theta_max" if tmin_ok else "theta_min"
             raise ValueError(
                 f"{which}: need {limit:g} {'<=' if closed else '<'} theta_min < theta_max <= 180 "
                 f"degrees for eccentricity {a:g} (got theta_min = {tmin:g}, theta_max = {tmax:g}); "

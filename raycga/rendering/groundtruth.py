@@ -45,6 +45,7 @@ import numpy as np
 from ..atomic import atomic_write
 from ..errors import SceneError, UsageError
 from ..geometry.frames import as_matrix4
+from .scene import scene_sensor
 
 __all__ = ["CHANNELS", "groundtruth", "write_groundtruth", "read_groundtruth"]
 
@@ -55,12 +56,7 @@ CHANNELS = [f"{layer}.{c}" for layer, cs in LAYERS.items() for c in cs]
 
 
 def _sensor(scene, sensor_index):
-    sensors = scene.sensors()
-    if not sensors:
-        raise SceneError("the scene has no sensor")
-    if not 0 <= sensor_index < len(sensors):
-        raise SceneError(f"sensor_index: the scene has {len(sensors)} sensor(s)")
-    sensor = sensors[sensor_index]
+    sensor = scene_sensor(scene, sensor_index)
     if sensor.class_name() != "CatadioptricCamera":
         raise SceneError(f"the sensor is '{sensor.class_name()}', not raycga's 'catadioptric' "
                          "sensor: ground truth needs the analytic rig")

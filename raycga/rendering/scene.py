@@ -28,7 +28,7 @@ from ..cameras import UnifiedCamera, camera_from_pinhole, camera_from_sensor_par
 from ..errors import SceneError
 from ..geometry.frames import as_matrix4, clean_similarity, f32_decimal
 
-__all__ = ["Line", "lines", "camera"]
+__all__ = ["Line", "lines", "camera", "scene_sensor"]
 
 
 @dataclass(frozen=True)
@@ -142,6 +142,16 @@ def _sensor_params(params) -> dict:
     return out
 
 
+def scene_sensor(scene, sensor_index: int = 0):
+    """The scene's sensor ``sensor_index``, or :class:`~raycga.errors.SceneError`."""
+    sensors = scene.sensors()
+    if not sensors:
+        raise SceneError("the scene has no sensor")
+    if not 0 <= sensor_index < len(sensors):
+        raise SceneError(f"sensor_index {sensor_index}: the scene has {len(sensors)} sensor(s)")
+    return sensors[sensor_index]
+
+
 def camera(scene, sensor_index: int = 0) -> UnifiedCamera:
     """The camera model of a loaded scene: a :class:`~raycga.cameras.UnifiedCamera`.
 
@@ -153,12 +163,7 @@ def camera(scene, sensor_index: int = 0) -> UnifiedCamera:
     :class:`~raycga.errors.SceneError` when the scene is not a central
     catadioptric rig (no single viewpoint: no unified model).
     """
-    sensors = scene.sensors()
-    if not sensors:
-        raise SceneError("the scene has no sensor")
-    if not 0 <= sensor_index < len(sensors):
-        raise SceneError(f"sensor {sensor_index}: the scene has {len(sensors)} sensor(s)")
-    sensor = sensors[sensor_index]
+    sensor = scene_sensor(scene, sensor_index)
     film = sensor.film()
     W, H = (int(v) for v in film.size())
     if tuple(int(v) for v in film.crop_size()) != (W, H):

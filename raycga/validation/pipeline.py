@@ -182,7 +182,7 @@ class _Bins:
         return b, krel, r_lo, r_nb, r_off
 
 
-def _bins(i, g, model, cam, opt, base):
+def _bins(g, model, cam, opt, base):
     """The usable arc: visible intervals trimmed at the segment's ends, cut in
     bins; a bin is usable where the gate's cross-section is inside the image
     and the visible range and the line lies in front of the mirror."""
@@ -495,7 +495,7 @@ def _validate_one(i, li, g, camera, model, gates, VAL, W, opt, tol, circle_max, 
 
     idx, psi, delta = gates(i, opt.gate_margin_px, 0.0)
     excl = gates.excluded(i, idx)
-    bins = _bins(i, g, model, camera, opt, base)
+    bins = _bins(g, model, camera, opt, base)
     split = _split(idx, psi, excl, g, model, bins, opt, base)
     vals = VAL[idx]
     thr, det, has, coverage, support = _detect(vals, idx, split, bins, W, opt, base)
@@ -513,6 +513,5 @@ def _validate_one(i, li, g, camera, model, gates, VAL, W, opt, tol, circle_max, 
                   n_points=int(pts.shape[0]), n_pixels=int(np.count_nonzero(wfit)),
                   points=pts if opt.keep_points else None, **base)
     if is_circle:
-        return circle_verdict(li, g, camera, pts, mdl, arc_px, model.U[idx], wfit, tol, opt,
-                              common)
+        return circle_verdict(li, g, camera, pts, arc_px, model.U[idx], wfit, tol, opt, common)
     return conic_verdict(li, g, camera, pts, mdl, arc_px, tol, opt, common)

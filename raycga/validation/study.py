@@ -18,7 +18,7 @@ from .pipeline import validate_line_images
 from .reference import render_reference
 from .report import format_table
 
-__all__ = ["demo_scene", "demo_render_camera", "main"]
+__all__ = ["demo_scene", "band_lines", "demo_render_camera", "main"]
 
 _DEMO_SEGMENTS = [
     ([-4.0, 1.0, -0.3], [4.0, 1.0, -0.3]),
@@ -56,15 +56,22 @@ def demo_scene(N=1024, halfwidth_px=2.0, rig="para"):
         cam = UnifiedCamera.ellipsoidal(0.6, 0.8, (N, N), f=331.2 * N / 384, theta_min=90.0)
     else:
         raise ValueError(f"rig must be 'para', 'hyper' or 'ellipsoidal' (got {rig!r})")
+    return cam, band_lines(cam, _DEMO_SEGMENTS_ELL if rig == "ellipsoidal" else _DEMO_SEGMENTS,
+                           halfwidth_px)
+
+
+def band_lines(cam, segments, halfwidth_px):
+    """``(p0, p1, radius)`` of segments whose cylinders are seen as bands of
+    half-width ``halfwidth_px`` at their points closest to the focus."""
     lines = []
-    for p0, p1 in (_DEMO_SEGMENTS_ELL if rig == "ellipsoidal" else _DEMO_SEGMENTS):
-        p0, p1 = np.asarray(p0), np.asarray(p1)
+    for p0, p1 in segments:
+        p0, p1 = np.asarray(p0, dtype=np.float64), np.asarray(p1, dtype=np.float64)
         t = np.clip(-(p0 @ (p1 - p0)) / ((p1 - p0) @ (p1 - p0)), 0, 1)
         c = p0 + t * (p1 - p0)
         D = np.linalg.norm(c)
         px_per_rad = float(cam.scale_at_pixel(cam.direction_to_pixel(c / D)))
         lines.append((p0, p1, float(halfwidth_px * D / px_per_rad)))
-    return cam, lines
+    return lines
 
 
 def demo_render_camera(cam):

@@ -46,7 +46,7 @@ def judge_circle(fit, li, tol, long_arc, max_se_fraction):
     return circle, fails, note
 
 
-def circle_verdict(li, g, camera, pts, mdl, arc_px, U, wfit, tol, opt, common):
+def circle_verdict(li, g, camera, pts, arc_px, U, wfit, tol, opt, common):
     """Verdict on a circle image from its detected points ``pts`` (pixels)."""
     fit = fit_circle(pts)
     if fit is None:

@@ -1,7 +1,7 @@
 """`raycga animate`: a catadioptric rig moved along interpolated key poses.
 
 The ground truth is checked against the frames themselves: the analytic line
-images (raycga.catadioptric, eq. 16) of the scene's lines, projected with the
+images (the xi = 1 member of raycga.cameras.UnifiedCamera, eq. 16) of the scene's lines, projected with the
 pose read back from groundtruth.txt and the intrinsics from camera.json, fall
 on the bright pixels of the rendered frame, and do not for another frame's
 pose.

@@ -162,7 +162,7 @@ def test_line_image_equals_paper_eq16():
 def test_degenerate_lines():
     cam = para_camera(1.0, 40.0, 175.0, (64, 64))
     li = cam.line_image([1.0, 2.0, -1.0], [1.0, 2.0, 1.0])      # plane contains the axis
-    assert li.degenerate and "n_z" in li.reason and li.kind == "degenerate"
+    assert li.degenerate and "M_z" in li.reason and li.kind == "degenerate"
     li = cam.line_image([1.0, 1.0, 1.0], [2.0, 2.0, 2.0])       # through the focus
     assert li.degenerate and "focus" in li.reason
 

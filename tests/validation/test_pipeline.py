@@ -8,6 +8,7 @@ import pytest
 
 from raycga.cameras import TracedRig, UnifiedCamera
 from raycga.validation.reference import render_reference
+from raycga.validation.study import band_lines
 from raycga.validation import (Tolerances, format_table, results_to_dict, results_to_json,
                              validate_line_images)
 
@@ -33,15 +34,7 @@ def _camera(ell=1.0, shift=(0.0, 0.0), n=N):
 
 def _lines(cam):
     """Cylinder radii giving a band of about HALF_WIDTH_PX at the closest point."""
-    out = []
-    for p0, p1 in SEGMENTS:
-        p0, p1 = np.asarray(p0), np.asarray(p1)
-        t = np.clip(-(p0 @ (p1 - p0)) / ((p1 - p0) @ (p1 - p0)), 0, 1)
-        c = p0 + t * (p1 - p0)
-        D = np.linalg.norm(c)
-        px_per_rad = float(cam.scale_at_pixel(cam.direction_to_pixel(c / D)))
-        out.append((p0, p1, float(HALF_WIDTH_PX * D / px_per_rad)))
-    return out
+    return band_lines(cam, SEGMENTS, HALF_WIDTH_PX)
 
 
 @pytest.fixture(scope="module")
@@ -142,7 +135,7 @@ def test_skips_degenerate_and_large(scene):
     cam, lines, img = scene
     extra = [([1.0, 2.0, -1.0], [1.0, 2.0, 1.0], 0.01)]
     res = validate_line_images(img, cam, list(lines) + extra, max_radius_px=80.0)
-    assert res[-1].status == "skipped" and "n_z" in res[-1].reason
+    assert res[-1].status == "skipped" and "M_z" in res[-1].reason
     for r in res[:-1]:
         if r.circle.analytic_r > 80.0:
             assert r.status == "skipped" and "max_radius_px" in r.reason
@@ -230,15 +223,7 @@ SEG_ELL = [([-4.0, 1.0, 0.5], [4.0, 1.0, 0.5]), ([-1.6, -4.0, 0.9], [-1.6, 4.0, 
 
 def _unified_lines(cam, segments, hw=HALF_WIDTH_PX):
     """Radii giving a band of about ``hw`` px at each segment's closest point."""
-    out = []
-    for p0, p1 in segments:
-        p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
-        t = np.clip(-(p0 @ (p1 - p0)) / ((p1 - p0) @ (p1 - p0)), 0, 1)
-        c = p0 + t * (p1 - p0)
-        D = np.linalg.norm(c)
-        lam = float(cam.scale_at_pixel(cam.direction_to_pixel(c / D)))
-        out.append((p0, p1, float(hw * D / lam)))
-    return out
+    return band_lines(cam, segments, hw)
 
 
 def _conic_rig(kind):
