@@ -221,3 +221,28 @@ def test_render_writes_the_unified_camera_sidecar(tmp_path):
     r = run("render", plain, "-o", tmp_path / "q.exr", "--spp", 1, "--quiet")
     assert r.returncode == 2 and "no integrator" in r.stderr
     assert not list(tmp_path.glob("q.*"))
+
+
+def test_exit_statuses_tell_bad_input_from_bugs(monkeypatch, capsys):
+    """A raycga error is bad input (exit 2, one line, its cause kept on the
+    exception); any other exception is a bug: exit 3 with the traceback."""
+    from raycga.apps import cli
+    from raycga.errors import EXIT_BAD_INPUT, EXIT_INTERNAL, SceneError
+
+    def bad_input(args):
+        try:
+            int("x")
+        except ValueError as e:
+            raise SceneError("not a rig") from e
+
+    def bug(args):
+        raise ValueError("an internal ValueError is not the user's fault")
+
+    monkeypatch.setitem(cli.COMMANDS, "plugin-dir", bad_input)
+    assert cli.main(["plugin-dir"]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert err.strip() == "raycga plugin-dir: error: not a rig"
+    monkeypatch.setitem(cli.COMMANDS, "plugin-dir", bug)
+    assert cli.main(["plugin-dir"]) == EXIT_INTERNAL
+    err = capsys.readouterr().err
+    assert "Traceback" in err and "an internal ValueError" in err and "internal error" in err
