@@ -58,18 +58,7 @@ SEEDS = [0, 1, 2, 3]
 
 # ---------------------------------------------------------------- helpers
 
-def limit_deg(alpha):
-    return math.degrees(math.acos(1.0 / alpha)) if alpha >= 1.0 else 0.0
-
-
-def sph(theta, phi):
-    theta, phi = np.broadcast_arrays(np.asarray(theta, float), np.asarray(phi, float))
-    st = np.sin(theta)
-    return np.stack([st * np.cos(phi), st * np.sin(phi), np.cos(theta)], axis=-1)
-
-
-def theta_deg_of(v):
-    return np.degrees(np.arctan2(np.hypot(v[..., 0], v[..., 1]), v[..., 2]))
+from mirror_helpers import limit_deg, sph, theta_deg_of  # noqa: E402
 
 
 class World:
