@@ -14,6 +14,7 @@ exception              exit    meaning
 :class:`SceneError`    2       a :class:`UsageError`: the scene is not a rig
                                raycga can model
 :class:`RenderError`   2       Mitsuba could not load or render the scene
+``OSError``            2       the file system refused (a path, a permission)
 anything else          3       an internal error (a bug in raycga): the CLI
                                prints the traceback (:data:`EXIT_INTERNAL`)
 =====================  ======  ==============================================

@@ -26,7 +26,7 @@ from .. import plugin_dir
 from ..animation.motion import SCHEMES
 from ..animation.trajectory import render_trajectory
 from ..atomic import write_text
-from ..errors import EXIT_FAILED, EXIT_INTERNAL, EXIT_OK, RaycgaError, UsageError
+from ..errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, EXIT_OK, RaycgaError, UsageError
 from ..rendering import outputs
 from ..rendering import render as R
 from ..rendering.groundtruth import write_groundtruth
@@ -246,6 +246,9 @@ def main(argv=None) -> int:
     except RaycgaError as e:
         print(f"raycga {args.command}: error: {e}", file=sys.stderr)
         return e.exit_status
+    except OSError as e:          # the file system said no (a path, a permission, space)
+        print(f"raycga {args.command}: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except Exception:
         traceback.print_exc()
         print(f"raycga {args.command}: internal error (a bug in raycga; the traceback is "

@@ -18,8 +18,9 @@ __all__ = ["LineArc", "LineImage", "runs"]
 class LineArc:
     """The arc of directions under which a segment ``p0 -> p1`` is seen from
     the focus, ``g(psi) = cos(psi) e_a + sin(psi) e_b``, ``psi in [0,
-    psi_end]``, and the line's points along it.  The base of :class:`LineImage`, which provides ``e_a``, ``e_b``,
-    ``p0_local`` and ``p1_local``.
+    psi_end]``, and the line's points along it.  The base of
+    :class:`LineImage`, which provides ``e_a``, ``e_b``, ``p0_local`` and
+    ``p1_local``.
     """
 
     def directions(self, psi):

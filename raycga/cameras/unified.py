@@ -94,7 +94,7 @@ Handedness
 ----------
 A one-mirror image is a mirror image: ``pixel = s ell (d_x, d_y) / (1 - d_z) +
 c`` has the orientation of ``diag(1, 1, -1)`` and no proper rotation ``R``
-with ``fx, fy > 0`` reproduces it.  ``R_cam_from_local`` is therefore a proper
+with ``fx, fy > 0`` reproduces it.  ``cam_from_local`` is therefore a proper
 rotation and ``fy = -gamma`` is negative.  ``cv2.omnidir.projectPoints`` takes
 ``K`` as given, so the negative ``fy`` reproduces the render exactly (a
 calibration routine that forces ``fy > 0`` would instead return the camera of the
@@ -185,7 +185,8 @@ class UnifiedCamera(MirrorFrame):
         rigs: para-, hyper-catadioptric), ``-1`` if opposite (ellipsoid: the
         light passes through the focus first).
     rig : str
-        Free-form name of the rig (``'para'``, ``'hyper'``, ``'ellipsoidal'``).
+        The rig's name: ``'para'``, ``'hyper'`` or ``'ellipsoidal'`` (the names of the rig
+        builders, :mod:`raycga.rendering.rigs`, and of the camera files).
 
     Examples
     --------

@@ -224,8 +224,9 @@ def test_render_writes_the_unified_camera_sidecar(tmp_path):
 
 
 def test_exit_statuses_tell_bad_input_from_bugs(monkeypatch, capsys):
-    """A raycga error is bad input (exit 2, one line, its cause kept on the
-    exception); any other exception is a bug: exit 3 with the traceback."""
+    """A raycga error or the file system's refusal is bad input (exit 2, one line,
+    the cause kept on the exception); any other exception is a bug: exit 3 with
+    the traceback."""
     from raycga.apps import cli
     from raycga.errors import EXIT_BAD_INPUT, EXIT_INTERNAL, SceneError
 
@@ -242,6 +243,12 @@ def test_exit_statuses_tell_bad_input_from_bugs(monkeypatch, capsys):
     assert cli.main(["plugin-dir"]) == EXIT_BAD_INPUT
     err = capsys.readouterr().err
     assert err.strip() == "raycga plugin-dir: error: not a rig"
+    def no_space(args):
+        raise OSError(28, "No space left on device", "out.exr")
+
+    monkeypatch.setitem(cli.COMMANDS, "plugin-dir", no_space)
+    assert cli.main(["plugin-dir"]) == EXIT_BAD_INPUT
+    assert "No space left on device: 'out.exr'" in capsys.readouterr().err
     monkeypatch.setitem(cli.COMMANDS, "plugin-dir", bug)
     assert cli.main(["plugin-dir"]) == EXIT_INTERNAL
     err = capsys.readouterr().err
