@@ -63,7 +63,7 @@ from .motion import key_rotors as _key_rotors
 __all__ = [
     "box_corners", "trilinear_weights", "shepard_weights", "twist_about", "RotorDeformer",
     "deform", "deform_reference", "key_generators", "cube_mesh", "torus_knot_mesh",
-    "vertex_normals", "edges", "demo_key_rotors", "render_demo",
+    "vertex_normals", "edges", "demo_key_rotors",
 ]
 
 _TINY = 1e-300

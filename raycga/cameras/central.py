@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..geometry.frames import as_matrix4
-from ..geometry.mirror import second_focus
+from ..geometry.mirror import ConicMirror, second_focus
 from .unified import UnifiedCamera
 
 __all__ = ["camera_from_sensor_params", "camera_from_pinhole"]
@@ -80,7 +80,8 @@ def camera_from_sensor_params(params, resolution, *, rtol=1e-6):
                     "non-central, no unified camera model")
             width = get("width")
             if width is None:
-                width = 2.0 * ell / math.tan(math.radians(tmin) / 2.0)
+                # the sensor's default: the patch's diameter (ConicMirror::unit_extent)
+                width = 2.0 * ConicMirror(1.0, ell, tmin, tmax).unit_extent()[0]
             return UnifiedCamera.para(ell, float(width), (W, H), tmin, tmax, world_from_local)
         z2 = second_focus(alpha, ell)
         cp = get("camera_position")

@@ -64,11 +64,10 @@ def transform_points(T, p) -> np.ndarray:
     return p @ T[:3, :3].T + T[:3, 3]
 
 
-def transform_directions(T, d, normalise: bool = True) -> np.ndarray:
-    """Apply the linear part of ``T`` (4x4 or 3x3) to directions ``d`` (..., 3),
-    normalised unless ``normalise=False``."""
+def transform_directions(T, d) -> np.ndarray:
+    """Apply the linear part of ``T`` (4x4 or 3x3) to directions ``d`` (..., 3), normalised."""
     d = np.asarray(d, dtype=np.float64) @ np.asarray(T)[:3, :3].T
-    return d / np.linalg.norm(d, axis=-1, keepdims=True) if normalise else d
+    return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 
 def similarity_scale(T) -> float:
@@ -125,14 +124,7 @@ class MirrorFrame:
         """Local directions (..., 3) in world space, normalised."""
         return transform_directions(self.world_from_local, d)
 
-    # the image and the mirror patch (models with ``resolution``, ``theta_min``
-    # and ``theta_max``)
-    def pixel_centers(self):
-        """Pixel centres, shape (H, W, 2), as ``(u, v)`` = ``(col+0.5, row+0.5)``."""
-        W, H = self.resolution
-        uu, vv = np.meshgrid(np.arange(W) + 0.5, np.arange(H) + 0.5)
-        return np.stack([uu, vv], axis=-1)
-
+    # the image (models with ``resolution``)
     def in_image(self, px):
         """True where continuous pixel coordinates are inside the image."""
         px = np.asarray(px, dtype=np.float64)

@@ -38,7 +38,8 @@ from numbers import Real
 
 import numpy as np
 
-__all__ = ["ConicMirror", "solve_mirror", "second_focus", "semi_latus_rectum_from_foci", "polar_radius", "sphere_to_conic",
+__all__ = ["ConicMirror", "solve_mirror", "second_focus", "semi_latus_rectum_from_foci",
+           "semi_latus_rectum_from_rim", "check_number", "polar_radius", "sphere_to_conic",
            "conic_normal", "reflect"]
 
 
@@ -390,6 +391,19 @@ def semi_latus_rectum_from_foci(alpha: float, focal_distance: float) -> float:
     return abs(1.0 - alpha * alpha) * d / (2.0 * alpha)
 
 
+def semi_latus_rectum_from_rim(alpha: float, rim_radius: float, theta_min: float) -> float:
+    """``ell`` of the conic with eccentricity ``alpha`` whose rim at ``theta_min``
+    (degrees) has radius ``rim_radius``: ``ell = R (1 - alpha cos t) / sin t``
+    (the inverse of :meth:`ConicMirror.rim_radius`).
+
+    >>> ell = semi_latus_rectum_from_rim(2.0, 1.5, 80.0)
+    >>> round(ConicMirror(2.0, ell, 80.0).rim_radius(), 12)
+    1.5
+    """
+    t = math.radians(theta_min)
+    return rim_radius * (1.0 - alpha * math.cos(t)) / math.sin(t)
+
+
 def solve_mirror(kind: str, *, eccentricity=None, semi_latus_rectum=None, focal_distance=None,
                  rim_radius=None, theta_min=None, check=None):
     """``(alpha, ell, theta_min)`` of a ``kind`` = 'hyperboloid' or 'spheroid'
@@ -404,7 +418,7 @@ def solve_mirror(kind: str, *, eccentricity=None, semi_latus_rectum=None, focal_
     >>> a, ell, tmin
     (2.0, 3.0, 90.0)
     """
-    check = check or _real
+    check = check or check_number
     if kind == "hyperboloid":
         a_lo, a_hi, a_def = 1.0, math.inf, 2.0
     elif kind == "spheroid":
@@ -442,8 +456,7 @@ def solve_mirror(kind: str, *, eccentricity=None, semi_latus_rectum=None, focal_
             return given["semi_latus_rectum"]
         if "focal_distance" in given:
             return semi_latus_rectum_from_foci(a, given["focal_distance"])
-        t = math.radians(tmin_of(a))
-        return given["rim_radius"] * (1.0 - a * math.cos(t)) / math.sin(t)
+        return semi_latus_rectum_from_rim(a, given["rim_radius"], tmin_of(a))
 
     if "eccentricity" in given:
         a = given["eccentricity"]
@@ -496,9 +509,15 @@ def solve_mirror(kind: str, *, eccentricity=None, semi_latus_rectum=None, focal_
     return a, ell_of(a), tmin_of(a)
 
 
-def _real(name, value, *, positive=False, lo=None, hi=None, lo_open=False, hi_open=False):
+def check_number(name, value, *, positive=False, lo=None, hi=None, lo_open=False, hi_open=False):
     """``float(value)``, checked: finite, positive or within ``[lo, hi]``
-    (open ends with ``lo_open``/``hi_open``); ``ValueError`` naming ``name``."""
+    (open ends with ``lo_open``/``hi_open``); ``ValueError`` naming ``name``.
+
+    >>> check_number("fov", 200.0, hi=180.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: fov: must be <= 180 (got 200)
+    """
     if isinstance(value, bool) or not isinstance(value, (Real, np.floating, np.integer)):
         raise ValueError(f"{name}: expected a number, got {value!r}")
     v = float(value)

@@ -57,8 +57,7 @@ import mitsuba as mi
 import numpy as np
 
 from ..geometry.frames import as_matrix4
-from ..geometry.mirror import ConicMirror, solve_mirror
-from ..geometry.mirror import _real
+from ..geometry.mirror import ConicMirror, check_number, semi_latus_rectum_from_rim, solve_mirror
 
 __all__ = ["para", "hyper", "ellipsoidal", "spherical", "displaced", "shape_rig"]
 
@@ -90,18 +89,18 @@ def _resolution(resolution):
 
 def _mirror(alpha, ell, theta_min, theta_max) -> ConicMirror:
     """The rig's mirror, its numbers checked (``ValueError`` naming the parameter)."""
-    tmin = None if theta_min is None else _real("theta_min", theta_min)
-    return ConicMirror(alpha, ell, tmin, _real("theta_max", theta_max))
+    tmin = None if theta_min is None else check_number("theta_min", theta_min)
+    return ConicMirror(alpha, ell, tmin, check_number("theta_max", theta_max))
 
 
 def _intrinsics(fov, focal_px, W):
     if fov is not None and focal_px is not None:
         raise ValueError("fov: give fov or focal_px, not both")
     if focal_px is not None:
-        f = _real("focal_px", focal_px, positive=True)
+        f = check_number("focal_px", focal_px, positive=True)
         return 2.0 * math.degrees(math.atan(0.5 * W / f))
     if fov is not None:
-        return _real("fov", fov, lo=0.0, hi=180.0, lo_open=True, hi_open=True)
+        return check_number("fov", fov, lo=0.0, hi=180.0, lo_open=True, hi_open=True)
     return None
 
 
@@ -173,20 +172,19 @@ def para(*, semi_latus_rectum=None, rim_radius=None, theta_min=45.0,
     if semi_latus_rectum is not None and rim_radius is not None:
         raise ValueError("rim_radius: give semi_latus_rectum or rim_radius, not both")
     if rim_radius is not None:
-        R = _real("rim_radius", rim_radius, positive=True)
-        t = math.radians(tmin)
-        if not math.sin(t) > 0.0:
+        R = check_number("rim_radius", rim_radius, positive=True)
+        if not math.sin(math.radians(tmin)) > 0.0:
             raise ValueError("rim_radius: the rim at theta_min = 180 is a point")
-        ell = R * (1.0 - math.cos(t)) / math.sin(t)
+        ell = semi_latus_rectum_from_rim(1.0, R, tmin)
     else:
-        ell = 1.0 if semi_latus_rectum is None else _real("semi_latus_rectum",
+        ell = 1.0 if semi_latus_rectum is None else check_number("semi_latus_rectum",
                                                           semi_latus_rectum, positive=True)
     W, H = _resolution(resolution)
     if camera_position is None:
         if fov is not None or focal_px is not None:
             raise ValueError("fov: the orthographic camera has no field of view (give width, "
                              "or camera_position for a perspective camera)")
-        w = None if width is None else _real("width", width, positive=True)
+        w = None if width is None else check_number("width", width, positive=True)
         return _sensor(1.0, ell, tmin, tmax, "orthographic", W, H, spp, to_world, width=w)
     if width is not None:
         raise ValueError("width: applies to the orthographic camera only (not with "
@@ -270,11 +268,11 @@ def spherical(*, radius=1.0, camera_distance=4.0, camera_position=None, theta_mi
     the visible range; the cap's silhouette is at the tangent cone).
     ``camera_position`` (local point) instead of ``camera_distance``.
     """
-    R = _real("radius", radius, positive=True)
+    R = check_number("radius", radius, positive=True)
     if camera_position is not None:
         c = _vec3("camera_position", camera_position)
     else:
-        dist = _real("camera_distance", camera_distance, positive=True)
+        dist = check_number("camera_distance", camera_distance, positive=True)
         if not dist > R:
             raise ValueError(f"camera_distance: must exceed the radius {R:g} (got {dist:g}): "
                              "a camera inside looks at the concave side; use camera_position")

@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 
-__all__ = ["Cylinder", "render_reference", "ray_cylinder_radiance", "TracedRig"]
+__all__ = ["Cylinder", "render_reference", "ray_cylinder_radiance"]
 
 
 def Cylinder(p0, p1, radius, radiance=1.0):

@@ -7,7 +7,7 @@ from dataclasses import asdict
 
 import numpy as np
 
-from .records import CircleFit, LineResult, Tolerances
+from .records import CircleFit, LineResult, Tolerances  # noqa: F401  (CircleFit, LineResult: doctests)
 
 __all__ = ["format_table", "results_to_dict", "results_to_json"]
 

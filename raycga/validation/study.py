@@ -14,6 +14,7 @@ import sys
 import numpy as np
 
 from ..cameras import TracedRig, UnifiedCamera
+from ..geometry.mirror import ConicMirror
 from .pipeline import validate_line_images
 from .reference import render_reference
 from .report import format_table
@@ -49,7 +50,8 @@ def demo_scene(N=1024, halfwidth_px=2.0, rig="para"):
     """
     if rig == "para":
         # the rim (theta_min) touches the image sides
-        cam = UnifiedCamera.para(1.0, 2.0 / math.tan(math.radians(20.0)), (N, N), 40.0, 175.0)
+        rim = ConicMirror(1.0, 1.0, 40.0, 175.0).rim_radius()
+        cam = UnifiedCamera.para(1.0, 2.0 * rim, (N, N), 40.0, 175.0)
     elif rig == "hyper":
         cam = UnifiedCamera.hyper(1.6, 0.8, (N, N), fov=70.0, theta_min=60.0)
     elif rig == "ellipsoidal":

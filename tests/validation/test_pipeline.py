@@ -212,9 +212,6 @@ def test_max_se_fraction_leaves_noise_unjudged_but_judges_systematic_errors(scen
 # conics: the unified camera of the hyperbolic and ellipsoidal rigs
 # ----------------------------------------------------------------------------
 
-from raycga.cameras import UnifiedCamera  # noqa: E402
-from raycga.cameras import TracedRig  # noqa: E402
-
 SEG_HYPER = [([-4.0, 1.0, -0.3], [4.0, 1.0, -0.3]), ([-1.6, -4.0, 0.5], [-1.6, 4.0, 0.5]),
              ([0.6, -3.0, -1.5], [2.4, 3.0, 1.5]), ([-2.5, -3.8, -0.9], [3.5, 2.2, 0.3])]
 SEG_ELL = [([-4.0, 1.0, 0.5], [4.0, 1.0, 0.5]), ([-1.6, -4.0, 0.9], [-1.6, 4.0, 0.6]),
