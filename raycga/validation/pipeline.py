@@ -69,8 +69,9 @@ from skimage.morphology import dilation, disk
 from ..geometry.imageconics import conic_curvature_radius, conic_vec
 from .arcs import ArcGeometry, PixelModel, box2_cdf
 from .fits import fit_background
+from .forward import Band, CircleBasis, ConicBasis, fit_band
 from .records import CircleFit, ConicFit, LineResult, Tolerances
-from .verdicts import circle_verdict, conic_verdict
+from .verdicts import circle_verdict, conic_verdict, forward_verdict
 
 __all__ = ["validate_line_images", "Options"]
 
@@ -88,7 +89,7 @@ class Options:
     min_arc_deg: float = 45.0
     max_se_fraction: float | None = None
     keep_points: bool = False
-    locator: str = "median"
+    locator: str = "forward"
     background: str = "linear"
     bg_width_px: float = 3.0
     bg_min_pixels: int = 3
@@ -378,6 +379,47 @@ def _locate(idx, psi, delta, w, split, bins, has, model, g, opt, coverage, base)
     return mpsi, (0.5 * (c_lo + c_hi))[good], good
 
 
+def _forward(li, g, camera, model, idx, excl, vals, B, split, bins, has, opt, tol, common):
+    """The forward-model fit (:mod:`raycga.validation.forward`) of the band's
+    pixels in the usable bins, and its verdict."""
+    cb_ok = (split.cbin >= 0) & bins.ok[np.maximum(split.cbin, 0)] & ~excl
+    kb = bins.ok & has
+    if np.count_nonzero(kb) < opt.min_points:
+        raise _Stop(LineResult(status="fail", reason="too few arc bins with the band detected",
+                               **common))
+    band = Band(camera, li.p0_local, li.p1_local, g.rho, model.PX[idx[cb_ok]])
+    use = band.ok & band.ahead
+    band = band.take(use)
+    v, b = vals[cb_ok][use], B[cb_ok][use]
+    psi_k = bins.lo[kb] + 0.5 * bins.dpsi
+    arc_px = g.pixel(psi_k, np.zeros(psi_k.size))[0]
+    if li.kind == "circle":
+        basis = CircleBasis(li.cx, li.cy)
+    else:
+        W, H = camera.resolution
+        basis = ConicBasis(li.conic, (0.5 * W, 0.5 * H), 0.5 * max(W, H))
+    phi, nrm = basis(band.foot)
+    phi = phi * np.sign(np.einsum("ij,ij->i", nrm, band.nu))[:, None]
+    phi_k, nrm_k = basis(arc_px)
+    fit = fit_band(band, v, b, phi, phi_arc=phi_k, fit_width=bins.hpx >= 0.75,
+                   t_range=(float(psi_k.min()), float(psi_k.max())))
+    # signed distance: positive towards the side of the great circle holding
+    # the camera's -z pole (for a circle: outside, the basis' own normal)
+    if li.kind == "circle":
+        sign = np.ones(psi_k.size)
+        ang = np.unwrap(np.arctan2(arc_px[:, 1] - li.cy, arc_px[:, 0] - li.cx))
+    else:
+        pole = -camera.cam_from_local[2]
+        side = 1.0 if float(g.n @ pole) >= 0.0 else -1.0
+        dp = g.pixel(psi_k, np.full(psi_k.size, 1e-6))[0] - arc_px
+        sign = side * np.sign(np.einsum("ij,ij->i", dp, nrm_k))
+        ang = np.unwrap(np.arctan2(nrm_k[:, 1], nrm_k[:, 0]))
+    arc_deg = float(np.degrees(ang.max() - ang.min()))
+    common = dict(common, n_pixels=int(fit.n_pixels))
+    return forward_verdict(li, fit, basis, arc_px, sign, arc_deg, tol, opt, common,
+                           li.kind == "circle")
+
+
 def _analytic_arc(g, mpsi, dpsi):
     """The analytic curve (pixels) over the arc spanned by the detected points,
     gaps of up to 5 bins bridged: where the shape error is measured."""
@@ -501,6 +543,9 @@ def _validate_one(i, li, g, camera, model, gates, VAL, W, opt, tol, circle_max, 
     thr, det, has, coverage, support = _detect(vals, idx, split, bins, W, opt, base)
     B, L = _background(i, g, gates, model, VAL, idx, delta, thr, det, vals, split, bins, has,
                        coverage, W, opt, base)
+    if opt.locator == "forward":
+        return _forward(li, g, camera, model, idx, excl, vals, B, split, bins, has, opt, tol,
+                        dict(coverage=coverage, band_halfwidth_px=bins.hpx, **base))
     denom = np.maximum(L - B, 1e-6 * max(abs(L), 1e-12))
     # radiance x solid angle (coverage x solid angle with a background)
     w = np.where(support, model.weight((vals - B) / denom, idx), 0.0)

@@ -38,12 +38,22 @@ class Tolerances:
     shape_px : float
         Maximum conic shape error: the largest distance, over the judged arc,
         between the fitted and the analytic conic (conics that are not circles).
+
+    se_factor : float
+        Standard errors added to each tolerance (forward-model verdicts): a
+        quantity passes within ``tolerance + se_factor x standard error``.
+
+    The tolerances are the instrument's floor (what an exact, noise-free
+    image may show); the standard errors are the image's noise, so that a
+    correct render passes at any resolution and sample count while a wrong
+    one that the image determines well fails.
     """
 
     centre_px: float = 0.05
     radius_px: float = 0.05
     mean_signed_px: float = 0.015
     shape_px: float = 0.05
+    se_factor: float = 4.0
 
 
 @dataclass
@@ -105,7 +115,8 @@ FLAT_KEYS = (
     "n_points", "n_pixels", "coverage", "arc_deg", "band_halfwidth_px", "centre_radius_judged",
     "centre_se", "radius_se", "sphere_fit_cx", "sphere_fit_cy", "sphere_fit_r", "model",
     "conic_kind", "min_radius_px", "shape_error", "shape_se", "shape_judged", "analytic_conic",
-    "fit_conic", "points")
+    "fit_conic", "mean_signed_se", "centre_bound", "radius_bound", "mean_signed_bound",
+    "shape_bound", "verdict", "points")
 
 _CONIC_KEYS = {"kind": "conic_kind", "min_radius_px": "min_radius_px", "shape_se": "shape_se",
                "shape_judged": "shape_judged", "analytic": "analytic_conic", "fit": "fit_conic"}
@@ -128,7 +139,15 @@ class LineResult:
     half-width.  ``shape_error`` is the largest distance between the fitted
     and the analytic curve over the arc spanned by the points.  ``model`` is
     ``'para'`` for the para-catadioptric rig (``xi = 1``: eq. 16's circles)
-    and ``'unified'`` for the other central rigs.
+    and ``'unified'`` for the other central rigs, ``'traced'`` for the
+    non-central ones.  With the forward-model locator, ``mean_signed_se`` is
+    the mean signed distance's standard error, ``*_bound`` the bounds each
+    quantity was judged against (tolerance + ``se_factor`` x standard error)
+    and ``verdict`` says per quantity how: ``tol`` (the tolerance dominates
+    the bound: a measured pass or fail), ``se`` (the noise does) or
+    ``unjudged`` (the standard error exceeds ``max_se_fraction`` x the
+    tolerance), for ``c`` (centre), ``r`` (radius), ``shape`` and ``sd``
+    (mean signed distance).
     """
 
     index: int
@@ -144,6 +163,12 @@ class LineResult:
     arc_deg: float = _NAN
     band_halfwidth_px: float = _NAN
     shape_error: float = _NAN
+    mean_signed_se: float = _NAN
+    centre_bound: float = _NAN
+    radius_bound: float = _NAN
+    mean_signed_bound: float = _NAN
+    shape_bound: float = _NAN
+    verdict: str = ""
     circle: CircleFit | None = None
     conic: ConicFit | None = None
     points: np.ndarray | None = field(default=None, repr=False)

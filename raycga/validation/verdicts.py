@@ -16,7 +16,7 @@ from ..geometry.imageconics import conic_eval, conic_foot, conic_vec
 from .fits import fit_circle, fit_conic, fit_small_circle
 from .records import CircleFit, LineResult
 
-__all__ = ["judge_circle", "circle_verdict", "conic_verdict"]
+__all__ = ["judge_circle", "circle_verdict", "conic_verdict", "judge", "forward_verdict"]
 
 
 def judge_circle(fit, li, tol, long_arc, max_se_fraction):
@@ -124,3 +124,93 @@ def conic_verdict(li, g, camera, pts, mdl, arc_px, tol, opt, common):
                      f"{opt.max_se_fraction:.2g} x tolerance: conic shape not judged")
     return LineResult(status="fail" if fails else "pass", reason="; ".join(fails + notes),
                       shape_error=shape, fit_rms=float(np.sqrt(np.mean(fres ** 2))), **common)
+
+
+def judge(err, se, tol, se_factor, max_se_fraction):
+    """One quantity against its tolerance and its standard error.
+
+    The bound is ``tol + se_factor x se``: the tolerance is the instrument's
+    floor, the standard error the image's noise.  A quantity whose standard
+    error exceeds ``max_se_fraction x tol`` is not judged (the image cannot
+    tell).  Returns ``(state, bound, basis)``: ``state`` ``'pass'``,
+    ``'fail'`` or ``'unjudged'``; ``basis`` ``'tol'`` where the tolerance
+    dominates the bound, ``'se'`` where the noise does.
+
+    >>> judge(0.004, 0.001, 0.02, 4.0, 1.0)
+    ('pass', 0.024, 'tol')
+    >>> judge(0.05, 0.008, 0.02, 4.0, 1.0)
+    ('pass', 0.052, 'se')
+    >>> judge(0.01, 0.03, 0.02, 4.0, 1.0)[0], judge(0.03, 0.001, 0.02, 4.0, 1.0)[0]
+    ('unjudged', 'fail')
+    """
+    bound = tol + se_factor * se
+    if not (se <= max_se_fraction * tol):
+        return "unjudged", bound, "se"
+    basis = "tol" if se_factor * se <= tol else "se"
+    return ("pass" if abs(err) <= bound else "fail"), bound, basis
+
+
+def forward_verdict(li, fit, basis, arc_px, sign, arc_deg, tol, opt, common, is_circle):
+    """Verdict from a forward-model fit (:func:`raycga.validation.forward.fit_band`).
+
+    ``arc_px`` are points of the analytic curve along the judged arc (one per
+    arc bin), ``sign`` (per point) turns the basis' normal into the signed
+    distance's (positive on the side of the great circle holding the
+    camera's ``-z`` pole; outside the circle for ``xi = 1``).  The curve's
+    displacement ``D`` there gives the mean signed distance, its RMS and the
+    shape error (largest ``|D|``); a circle's coefficients give its centre
+    and radius.  Every quantity is judged by :func:`judge`.
+    """
+    phi_k, nrm = basis(arc_px)
+    phi_s = phi_k * sign[:, None]
+    D, se_k = fit.displacement(phi_s)
+    gbar = phi_s.mean(axis=0)
+    msd = float(D.mean())
+    msd_se = float(np.sqrt(max(gbar @ fit.cov @ gbar, 0.0)))
+    shape, shape_se = float(np.max(np.abs(D))), float(np.max(se_k))
+    z, mf = tol.se_factor, opt.max_se_fraction if opt.max_se_fraction is not None else 1.0
+    checks = [("sd", msd, msd_se, tol.mean_signed_px)]
+    circle = common["circle"]
+    conic = common["conic"]
+    if is_circle:
+        dr, dcx, dcy = (float(c) for c in fit.coef)
+        se = fit.se
+        se_c, se_r = float(np.hypot(se[1], se[2])), float(se[0])
+        de = float(np.hypot(dcx, dcy))
+        circle = CircleFit(analytic_cx=li.cx, analytic_cy=li.cy, analytic_r=li.r,
+                           fit_cx=li.cx + dcx, fit_cy=li.cy + dcy, fit_r=li.r + dr, dx=dcx,
+                           dy=dcy, centre_error=de, radius_error=dr, centre_se=se_c,
+                           radius_se=se_r)
+        checks = [("c", de, se_c, tol.centre_px), ("r", dr, se_r, tol.radius_px)] + checks
+    else:
+        conic.fit = tuple(float(c) for c in conic_vec(basis.fitted(fit.coef)))
+        conic.shape_se = shape_se
+        checks = [("shape", shape, shape_se, tol.shape_px)] + checks
+    label = {"c": "centre", "r": "radius", "shape": "conic shape", "sd": "mean signed"}
+    states, fails, notes, parts, bounds = {}, [], [], [], {}
+    for name, err, se, t in checks:
+        state, bound, how = judge(err, se, t, z, mf)
+        states[name], bounds[name] = state, bound
+        parts.append(f"{name} {how}" if state != "unjudged" else f"{name} unjudged")
+        if state == "unjudged":
+            notes.append(f"{label[name]} not judged: standard error {se:.4f} > {mf:.2g} x "
+                         f"{t:g}")
+        elif state == "fail":
+            fails.append(f"{label[name]} {err:+.4f} > {t:g} + {z:g} x {se:.4f}")
+    if is_circle:
+        circle.centre_radius_judged = states["c"] != "unjudged" and states["r"] != "unjudged"
+    else:
+        conic.shape_judged = states["shape"] != "unjudged"
+    judged = [s for s in states.values() if s != "unjudged"]
+    status = "fail" if fails else ("pass" if judged else "skipped")
+    reason = "; ".join(fails + notes) if judged else "too noisy to judge: " + "; ".join(notes)
+    pts = arc_px + (D * sign)[:, None] * nrm
+    return LineResult(status=status, reason=reason, mean_signed_distance=msd,
+                      mean_signed_se=msd_se, rms=float(np.sqrt(np.mean(D ** 2))),
+                      fit_rms=fit.rms, arc_deg=arc_deg, shape_error=shape,
+                      verdict=", ".join(parts),
+                      centre_bound=bounds.get("c", math.nan),
+                      radius_bound=bounds.get("r", math.nan),
+                      mean_signed_bound=bounds["sd"], shape_bound=bounds.get("shape", math.nan),
+                      n_points=int(len(arc_px)), points=pts if opt.keep_points else None,
+                      **dict(common, circle=circle, conic=conic))

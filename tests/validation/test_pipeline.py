@@ -198,7 +198,7 @@ def test_max_se_fraction_leaves_noise_unjudged_but_judges_systematic_errors(scen
         if b.circle.centre_radius_judged:
             assert max(b.circle.centre_se, b.circle.radius_se) <= 0.05 / 3
         elif a.circle.centre_radius_judged:
-            assert "standard error" in b.reason
+            assert "c unjudged" in b.verdict and "r" in b.verdict
     assert any(a.circle.centre_radius_judged and not b.circle.centre_radius_judged for a, b in zip(strict, gated))
     # a clean image of a shifted camera: tiny standard errors, so still judged and failed
     nominal = _camera()
