@@ -364,9 +364,21 @@ def fit_band(band, values, background, phi, *, phi_arc=None, fit_width=True, amp
         c, A = model(x)
         return v - A * c
 
+    def jac(x):
+        # central differences with absolute steps in px (the coefficients are
+        # tiny: relative steps would vanish below round-off); A is linear
+        c, A = model(x)
+        J = np.empty((v.size, x.size))
+        for j in range(nb + nw):
+            e = np.zeros_like(x)
+            e[j] = 1e-4
+            J[:, j] = -A * (model(x + e)[0] - model(x - e)[0]) / 2e-4
+        J[:, nb + nw:] = -V * c[:, None]
+        return J
+
     scale = np.concatenate([np.full(nb + nw, 0.05), np.maximum(np.abs(A0), 1e-12)])
-    sol = least_squares(resid, x0, x_scale=scale, method="lm", xtol=1e-12, ftol=1e-12,
-                        diff_step=1e-7)
+    sol = least_squares(resid, x0, jac=jac, x_scale=scale, method="lm", xtol=1e-12,
+                        ftol=1e-12)
     J, r = sol.jac, sol.fun
     # sandwich covariance: (J^T J)^-1 J^T diag(r^2) J (J^T J)^-1
     JtJ_inv = np.linalg.pinv(J.T @ J)

@@ -10,7 +10,8 @@ cylinder of radius ``radius``) the validator runs these stages:
    other lines' images (crossings), near the segment's ends, the rim and the
    image border (:func:`_bins`);
 2. **detect** (:func:`_detect`): the line's emissive band in the gate, from the
-   image alone (Otsu threshold, :func:`skimage.filters.threshold_otsu`, dilated
+   image alone (Otsu threshold, :func:`skimage.filters.threshold_otsu`, or
+   the gate's median plus 5 robust sigmas where that is lower, dilated
    by :func:`skimage.morphology.dilation`), which must cover the predicted arc;
 3. **background** (:func:`_background`): a robust linear fit, per arc bin, of
    the pixels on both sides of the band, so that each pixel's share of the
@@ -278,7 +279,13 @@ def _detect(vals, idx, split, bins, W, opt, base):
     """The band from the image alone: Otsu's threshold over the usable gate, its
     coverage of the arc bins and the support (the detected band dilated by 2 px)."""
     try:
-        thr = threshold_otsu(vals[split.cbin_ok])
+        gv = vals[split.cbin_ok]
+        thr = threshold_otsu(gv)
+        # bands much narrower than a pixel stand out of the noise but not
+        # always above Otsu's threshold: also take the gate's median (the
+        # background: the band is its minority) plus 5 robust sigmas
+        med = float(np.median(gv))
+        thr = min(thr, med + 5.0 * 1.4826 * float(np.median(np.abs(gv - med))))
     except ValueError:
         thr = np.inf
     det = vals > thr
@@ -445,7 +452,9 @@ def validate_line_images(image, camera, lines, *, max_radius_px=None,
         World-space segments and cylinder radii (extra entries ignored).
     max_radius_px : float, optional
         Circle images larger than this are skipped (nearly straight images
-        constrain centre and radius poorly); default 400 px.  For a conic that
+        constrain centre and radius poorly); default: no limit with the
+        forward locator (its standard errors leave them unjudged), 400 px
+        with the others.  For a conic that
         is not a circle the smallest radius of curvature over the visible arc
         is compared, and there is no limit by default: its shape is judged over
         the arc, which a nearly straight image determines well.
@@ -482,7 +491,10 @@ def validate_line_images(image, camera, lines, *, max_radius_px=None,
     """
     opt = Options(**options)
     tol = tolerances or Tolerances()
-    circle_max = 400.0 if max_radius_px is None else float(max_radius_px)
+    # the forward fit's standard errors decide whether a large circle's centre
+    # and radius are determined; the older locators skip circles over 400 px
+    circle_max = ((math.inf if opt.locator == "forward" else 400.0) if max_radius_px is None
+                  else float(max_radius_px))
     conic_max = math.inf if max_radius_px is None else float(max_radius_px)
     if not (hasattr(camera, "line_image") and hasattr(camera, "xi")):
         raise ValueError(f"camera must be a central camera model (UnifiedCamera), got "

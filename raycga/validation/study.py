@@ -15,11 +15,13 @@ import numpy as np
 
 from ..cameras import TracedRig, UnifiedCamera
 from ..geometry.mirror import ConicMirror
+from .arcs import ArcGeometry
 from .pipeline import validate_line_images
 from .reference import render_reference
 from .report import format_table
 
-__all__ = ["demo_scene", "band_lines", "demo_render_camera", "main"]
+__all__ = ["demo_scene", "band_lines", "demo_render_camera", "random_lines", "floor_sweep",
+           "main"]
 
 _DEMO_SEGMENTS = [
     ([-4.0, 1.0, -0.3], [4.0, 1.0, -0.3]),
@@ -74,6 +76,52 @@ def band_lines(cam, segments, halfwidth_px):
         px_per_rad = float(cam.scale_at_pixel(cam.direction_to_pixel(c / D)))
         lines.append((p0, p1, float(halfwidth_px * D / px_per_rad)))
     return lines
+
+
+def random_lines(cam, rng, n, width_px=(0.2, 3.0), length=(6.0, 14.0)):
+    """``n`` seeded random lines ``(p0, p1, radius)`` the rig sees, with band
+    full widths uniform in ``width_px`` (at the segments' points closest to
+    the focus): segments through points 1.5-4 units from the focus in random
+    viewing directions, random directions and lengths."""
+    out = []
+    while len(out) < n:
+        u = rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        if not cam.in_view_direction(u[None])[0]:
+            continue
+        c = u * rng.uniform(1.5, 4.0)
+        m = rng.normal(size=3)
+        m -= (m @ u) * u
+        m /= np.linalg.norm(m)
+        half = 0.5 * rng.uniform(*length)
+        p0, p1 = c - half * m, c + half * m
+        li = cam.line_image(p0, p1)
+        if li.degenerate or not li.visible:
+            continue
+        line = band_lines(cam, [(p0, p1)], 0.5 * rng.uniform(*width_px))[0]
+        # the band keeps at least the narrowest width over its visible arc
+        g = ArcGeometry(cam, li, line[2])
+        psi = np.concatenate([np.linspace(a, b, 64) for a, b in li.visible])
+        if np.min(2.0 * g.half_width(psi) * g.px_per_rad_across(psi)) < 0.9 * width_px[0]:
+            continue
+        out.append(line)
+    return out
+
+
+def floor_sweep(rig="para", N=1024, n_lines=6, spp=20, seed=0, sigma=0.0):
+    """Exact synthetic image of :func:`random_lines` (``seed``) seen by the
+    study's rig (:func:`demo_scene`), rendered by the independent ray tracer
+    at ``spp x spp`` jittered samples per pixel, plus Gaussian noise of
+    ``sigma`` x radiance, and its validation: ``(camera, lines, image,
+    results)``."""
+    cam, _ = demo_scene(N, rig=rig)
+    rng = np.random.default_rng(seed)
+    lines = random_lines(cam, rng, n_lines)
+    img = render_reference(demo_render_camera(cam), [l + (1.0,) for l in lines], spp=spp,
+                           jitter=True, seed=seed)
+    if sigma:
+        img = img + rng.normal(0.0, sigma, img.shape)
+    return cam, lines, img, validate_line_images(img, cam, lines)
 
 
 def demo_render_camera(cam):
