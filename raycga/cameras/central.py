@@ -5,6 +5,8 @@ sensor (plain values, as read from a scene by
 :func:`raycga.rendering.scene.camera`) into its :class:`UnifiedCamera`, and
 :func:`camera_from_pinhole` does it for any pinhole at a conic mirror; both
 raise :class:`~raycga.errors.SceneError` for a rig without a single viewpoint.
+:func:`traced_rig_from_sensor_params` turns the same parameters into the
+:class:`TracedRig` of any rig, central or not.
 """
 from __future__ import annotations
 
@@ -15,9 +17,19 @@ import numpy as np
 from ..errors import SceneError
 from ..geometry.frames import as_matrix4
 from ..geometry.mirror import ConicMirror, second_focus
+from .traced import TracedRig
 from .unified import UnifiedCamera
 
-__all__ = ["camera_from_sensor_params", "camera_from_pinhole"]
+__all__ = ["camera_from_sensor_params", "camera_from_pinhole", "traced_rig_from_sensor_params"]
+
+
+def _param(params, key, default=None):
+    """``params[key]``, or ``default`` where it is missing or ``None``."""
+    try:
+        v = params[key]
+    except (KeyError, TypeError):
+        return default
+    return default if v is None else v
 
 
 def camera_from_sensor_params(params, resolution, *, rtol=1e-6):
@@ -58,19 +70,13 @@ def camera_from_sensor_params(params, resolution, *, rtol=1e-6):
     ...
     raycga.errors.SceneError: the perspective camera is displaced from the mirror's second focus ...
     """
-    def get(k, default=None):
-        try:
-            v = params[k]
-        except (KeyError, TypeError):
-            return default
-        return default if v is None else v
-
     W, H = int(resolution[0]), int(resolution[1])
-    alpha = float(get("eccentricity", 1.0))
-    ell = float(get("semi_latus_rectum", 1.0))
-    tmin, tmax = float(get("theta_min", 45.0)), float(get("theta_max", 180.0))
-    world_from_local = as_matrix4(get("to_world"))
-    perspective = bool(get("perspective", False))
+    alpha = float(_param(params, "eccentricity", 1.0))
+    ell = float(_param(params, "semi_latus_rectum", 1.0))
+    tmin = float(_param(params, "theta_min", 45.0))
+    tmax = float(_param(params, "theta_max", 180.0))
+    world_from_local = as_matrix4(_param(params, "to_world"))
+    perspective = bool(_param(params, "perspective", False))
     try:
         if not perspective:
             if abs(alpha - 1.0) > 1e-7:
@@ -78,19 +84,19 @@ def camera_from_sensor_params(params, resolution, *, rtol=1e-6):
                     f"an orthographic camera with a mirror of eccentricity {alpha:g} has no single "
                     "viewpoint (only the paraboloid, eccentricity 1, focuses parallel rays): "
                     "non-central, no unified camera model")
-            width = get("width")
+            width = _param(params, "width")
             if width is None:
                 # the sensor's default: the patch's diameter (ConicMirror::unit_extent)
                 width = 2.0 * ConicMirror(1.0, ell, tmin, tmax).unit_extent()[0]
             return UnifiedCamera.para(ell, float(width), (W, H), tmin, tmax, world_from_local)
         z2 = second_focus(alpha, ell)
-        cp = get("camera_position")
+        cp = _param(params, "camera_position")
         if cp is None:
             if not math.isfinite(z2) or alpha == 0.0:
                 raise SceneError("the perspective catadioptric sensor has no 'camera_position'")
             cp = [0.0, 0.0, z2]
         cp = np.asarray(cp, dtype=np.float64).ravel()
-        fov = get("fov")
+        fov = _param(params, "fov")
         if fov is None:
             raise SceneError("the perspective catadioptric sensor has no 'fov' parameter")
         # the sensor's pinhole: square pixels, principal point at the centre, looking along
@@ -100,6 +106,74 @@ def camera_from_sensor_params(params, resolution, *, rtol=1e-6):
         R_pin = np.diag([1.0, look, look])
         return camera_from_pinhole(alpha, ell, K_pin, R_pin, cp, (W, H), tmin, tmax, world_from_local,
                                    rtol=rtol)
+    except SceneError:
+        raise
+    except ValueError as e:
+        raise SceneError(f"catadioptric sensor: {e}") from e
+
+
+def traced_rig_from_sensor_params(params, resolution):
+    """The :class:`TracedRig` of a ``catadioptric`` sensor's parameters: any
+    rig, central or not, with the sensor's cameras and defaults.
+
+    Parameters
+    ----------
+    params : mapping
+        As for :func:`camera_from_sensor_params`: ``eccentricity``,
+        ``semi_latus_rectum``, ``theta_min``, ``theta_max``, ``to_world``
+        (4x4, ``world_from_local``), ``perspective``, ``width``
+        (orthographic), ``fov`` and ``camera_position`` (perspective).  A
+        missing value takes the sensor's default: ``theta_min`` by
+        :meth:`ConicMirror.default_theta_min_deg`, ``width`` the patch's
+        diameter, ``camera_position`` the second focus, ``fov`` by
+        :meth:`ConicMirror.default_fov`.
+    resolution : (int, int)
+        ``(W, H)`` of the film.
+
+    Returns
+    -------
+    TracedRig
+        The sensor's camera: orthographic looking along ``+z``, ``width``
+        local units across the image; or the pinhole at ``camera_position``
+        with ``f = W / 2 / tan(fov / 2)`` pixels, the principal point at the
+        image centre, looking along ``+z`` below the focus's plane ``z = 0``
+        and along ``-z`` above it.
+
+    Raises
+    ------
+    raycga.errors.SceneError
+        For parameters the sensor rejects.
+
+    Examples
+    --------
+    >>> p = {"eccentricity": 1.5, "semi_latus_rectum": 1.0, "theta_min": 60.0,
+    ...      "perspective": True, "fov": 60.0, "camera_position": [0.05, 0.0, -2.3]}
+    >>> rig = traced_rig_from_sensor_params(p, (64, 48))
+    >>> rig.look, round(float(rig.K[0, 0]), 6)
+    (1, 55.425626)
+    """
+    W, H = int(resolution[0]), int(resolution[1])
+    alpha = float(_param(params, "eccentricity", 1.0))
+    ell = float(_param(params, "semi_latus_rectum", 1.0))
+    try:
+        mirror = ConicMirror(alpha, ell, _param(params, "theta_min"),
+                             float(_param(params, "theta_max", 180.0)))
+        common = {"theta_min": mirror.theta_min, "theta_max": mirror.theta_max,
+                  "world_from_local": as_matrix4(_param(params, "to_world"))}
+        if not bool(_param(params, "perspective", False)):
+            width = float(_param(params, "width", 2.0 * mirror.unit_extent()[0]))
+            return TracedRig(alpha, ell, (W, H), width=width, look=1, **common)
+        cp = _param(params, "camera_position")
+        if cp is None:
+            z2 = second_focus(alpha, ell)
+            if not math.isfinite(z2) or alpha == 0.0:
+                raise SceneError("the perspective catadioptric sensor has no 'camera_position'")
+            cp = [0.0, 0.0, z2]
+        cp = np.asarray(cp, dtype=np.float64).ravel()
+        fov = _param(params, "fov")
+        fov = mirror.default_fov(cp) if fov is None else float(fov)
+        return TracedRig(alpha, ell, (W, H), fov=fov, camera_position=cp,
+                         look=1 if cp[2] < 0.0 else -1, **common)
     except SceneError:
         raise
     except ValueError as e:
