@@ -18,20 +18,20 @@ other central rigs, the curve of projected points for a non-central rig) is
 A pixel of a box-filtered image is ``I = B + A c`` (``B`` the background,
 ``A`` the emitter's radiance less ``B``), ``c`` the fraction of the pixel's
 unit square between the edges.  Near a pixel each edge is its osculating
-parabola, found from ``G``'s value, gradient and Hessian at the pixel centre
+circle, found from ``G``'s value, gradient and Hessian at the pixel centre
 (central differences of the rig's rays): the edge point ``q`` on the gradient
 line (a quadratic in the step), the inward normal ``n`` and the curvature
-``kappa`` there.  The area of the square on the inner side of the edge is, in
-closed form (:func:`edge_area`),
+``kappa`` there.  The area of the square on the inner side of the edge is
+that of the osculating disk (or its complement) in the square, in closed form
+(:func:`edge_area`):
 
-    A_in = (1 - T(q . n; |n_x|, |n_y|)) - kappa (t1^3 - t0^3) / 6,          (F2)
+    A_in = sum over the square's edges of the disk's share of the
+           triangle (centre, edge): triangles and circular sectors,            (F2)
 
-``T`` the trapezoidal CDF of the square's extent along ``n``
-(:func:`~raycga.validation.arcs.box2_cdf`) and ``[t0, t1]`` the chord of the
-tangent through ``q`` (measured from ``q``): the half-plane less the sliver
-between the tangent and the parabola; it neglects terms of order ``kappa^2``
-and ``kappa'`` (below 1e-5 of a pixel's area for radii of curvature >= 20
-px).  With both edges, ``c = A_in(+) + A_in(-) - 1`` (clipped to [0, 1]).
+exact for a circular edge (the para rig's circles) and within the change of
+curvature over the pixel otherwise; nearly straight edges (``|kappa| <
+1e-7``) use the half-plane's trapezoidal CDF
+(:func:`~raycga.validation.arcs.box2_cdf`).  With both edges, ``c = A_in(+) + A_in(-) - 1`` (clipped to [0, 1]).
 Unlike a per-bin centroid or median over pixels, nothing here locks to pixel
 centres: a band of any width (0.2 px included) along a pixel row or column is
 modelled as exactly as an oblique one.
@@ -120,9 +120,9 @@ def edge_area(q, n, kappa):
     >>> from scipy.integrate import quad
     >>> R = 3.0
     >>> exact = quad(lambda x: 2 * min(0.5, np.sqrt(max(R * R - (x + R) ** 2, 0.0))),
-    ...              -0.5, 0.5, points=[0.0])[0]
+    ...              -0.5, 0.5, points=[np.sqrt(8.75) - R, 0.0])[0]     # the kinks
     >>> a = edge_area(np.zeros((1, 2)), np.array([[-1.0, 0.0]]), np.array([1.0 / R]))
-    >>> bool(abs(a[0] - exact) < 1e-12)
+    >>> bool(abs(a[0] - exact) < 1e-10)
     True
     >>> float(edge_area(np.zeros((1, 2)), np.array([[0.6, 0.8]]), np.zeros(1))[0])
     0.5

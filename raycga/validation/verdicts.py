@@ -136,9 +136,11 @@ def judge(err, se, tol, se_factor, max_se_fraction):
     ``'fail'`` or ``'unjudged'``; ``basis`` ``'tol'`` where the tolerance
     dominates the bound, ``'se'`` where the noise does.
 
-    >>> judge(0.004, 0.001, 0.02, 4.0, 1.0)
+    >>> state, bound, basis = judge(0.004, 0.001, 0.02, 4.0, 1.0)
+    >>> state, round(bound, 9), basis
     ('pass', 0.024, 'tol')
-    >>> judge(0.05, 0.008, 0.02, 4.0, 1.0)
+    >>> state, bound, basis = judge(0.05, 0.008, 0.02, 4.0, 1.0)
+    >>> state, round(bound, 9), basis
     ('pass', 0.052, 'se')
     >>> judge(0.01, 0.03, 0.02, 4.0, 1.0)[0], judge(0.03, 0.001, 0.02, 4.0, 1.0)[0]
     ('unjudged', 'fail')
