@@ -67,10 +67,12 @@ import numpy as np
 from skimage.filters import threshold_otsu
 from skimage.morphology import dilation, disk
 
+from ..cameras import TracedRig, UnifiedCamera
 from ..geometry.imageconics import conic_curvature_radius, conic_vec
 from .arcs import ArcGeometry, PixelModel, box2_cdf
 from .fits import fit_background
 from .forward import Band, CircleBasis, ConicBasis, fit_band
+from .noncentral import validate_traced_line_images
 from .records import CircleFit, ConicFit, LineResult, Tolerances
 from .verdicts import circle_verdict, conic_verdict, forward_verdict
 
@@ -445,9 +447,12 @@ def validate_line_images(image, camera, lines, *, max_radius_px=None,
     ----------
     image : array_like, shape (H, W) or (H, W, C)
         Linear radiance (e.g. read from an EXR); channels are averaged.
-    camera : UnifiedCamera
-        The central rig (:class:`~raycga.cameras.UnifiedCamera`); its
-        ``xi = 1`` member (the para-catadioptric rig) gives circles.
+    camera : UnifiedCamera or TracedRig
+        A central rig (:class:`~raycga.cameras.UnifiedCamera`; its ``xi = 1``
+        member, the para-catadioptric rig, gives circles), or any rig as a
+        :class:`~raycga.cameras.TracedRig`: the non-central ones are
+        validated against the curves of their lines' projected points
+        (:mod:`raycga.validation.noncentral`).
     lines : sequence of (p0, p1, radius) or dicts with those keys
         World-space segments and cylinder radii (extra entries ignored).
     max_radius_px : float, optional
@@ -496,13 +501,17 @@ def validate_line_images(image, camera, lines, *, max_radius_px=None,
     circle_max = ((math.inf if opt.locator == "forward" else 400.0) if max_radius_px is None
                   else float(max_radius_px))
     conic_max = math.inf if max_radius_px is None else float(max_radius_px)
-    if not (hasattr(camera, "line_image") and hasattr(camera, "xi")):
-        raise ValueError(f"camera must be a central camera model (UnifiedCamera), got "
-                         f"{type(camera).__name__}; a non-central rig has no analytic line images")
+    if not isinstance(camera, (UnifiedCamera, TracedRig)):
+        raise ValueError(f"camera must be a UnifiedCamera (a central rig) or a TracedRig (any "
+                         f"rig), got {type(camera).__name__}")
     img = _to_gray(image)
     H, W = img.shape
     if (W, H) != tuple(camera.resolution):
         raise ValueError(f"image size {(W, H)} != camera resolution {camera.resolution}")
+    if isinstance(camera, TracedRig):
+        if opt.locator != "forward":
+            raise ValueError("a TracedRig is validated with the forward locator only")
+        return validate_traced_line_images(img, camera, [_norm_line(l) for l in lines], tol, opt)
 
     vv, uu = np.mgrid[0:H, 0:W]
     model = PixelModel(camera, np.stack([uu.ravel() + 0.5, vv.ravel() + 0.5], axis=-1))

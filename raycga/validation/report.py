@@ -42,7 +42,7 @@ def format_table(results, names=None):
     line  status   r_px    dx  dy  |dc|  dr  mean_sd  se_c  rms  npts  arc_deg  reason
     0     skipped  500.00  -   -   -     -   -        -     -    0     -        demo
     """
-    cols = _COLS_CONIC if any(r.model == "unified" for r in results) else _COLS
+    cols = _COLS_CONIC if any(r.model != "para" for r in results) else _COLS
     rows = []
     for r in results:
         row = []

@@ -28,8 +28,9 @@ class ValidationRun:
         t = self.tolerances
         head = (f"{title}\ntolerances: centre {t.centre_px:g} px, radius {t.radius_px:g} px, "
                 f"mean signed distance {t.mean_signed_px:g} px")
-        if any(r.model == "unified" for r in self.results):
+        if any(r.model != "para" for r in self.results):
             head += f", conic shape {t.shape_px:g} px"
+        head += f"; each within tolerance + {t.se_factor:g} standard errors"
         return head + "\n" + format_table(self.results, names=self.names)
 
     def to_dict(self, **extra) -> dict:

@@ -329,11 +329,10 @@ def test_para_rig_traced_independently(scene):
         assert rb.n_points == ra.n_points
 
 
-def test_non_central_camera_rejected(scene):
+def test_not_a_camera_rejected(scene):
     _, lines, img = scene
-    rig = TracedRig(0.0, 1.0, (N, N), f=300.0, camera_position=[0, 0, -3.0], look=1)
-    with pytest.raises(ValueError, match="non-central"):
-        validate_line_images(img, rig, lines)
+    with pytest.raises(ValueError, match="UnifiedCamera .* or a TracedRig"):
+        validate_line_images(img, object(), lines)
 
 
 def test_conic_shape_standard_error_is_calibrated():
