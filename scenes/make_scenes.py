@@ -17,6 +17,10 @@
   at its second focus (0, 0, -1) looking up (+z), as one ``catadioptric``
   sensor (exact) or as Mitsuba's ``perspective`` sensor and a ``hyperboloid``
   shape with a perfect ``conductor`` (shape).
+- ``displaced_lines_exact.xml`` / ``sphere_lines_exact.xml``: non-central
+  rigs over the same lines, through the exact path: the hyper-catadioptric
+  mirror with its camera displaced from the second focus to (0.05, -0.03,
+  -1.1), and a spherical mirror of radius 1 seen from (0, 0, -4).
 - ``ellipsoid_lines_exact.xml`` / ``ellipsoid_lines_shape.xml``: the
   ellipsoidal rig over the same lines: a spheroid (eccentricity 0.5,
   semi-latus rectum 3/4, theta 90..180: the bowl below the focus; foci 1
@@ -32,6 +36,7 @@ in its transform) at ``0, 0, -$scale`` or ``0, 0, $scale``; their near clip,
 """
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
@@ -270,6 +275,38 @@ def focal_shape_rig(name: str, rig) -> str:
 '''
 
 
+#: The non-central rigs: the hyper-catadioptric camera displaced from its
+#: second focus (0, 0, -1), and a spherical mirror (radius 1) seen from 4 below
+#: its centre; both through the exact path.
+DISPLACED_CAMERA = (0.05, -0.03, -1.1)
+SPHERE_CAMERA = (0.0, 0.0, -4.0)
+#: the cap the camera sees (its silhouette at 180 - acos(1/4)), less 1 % of it
+#: (as raycga.rendering.rigs.spherical)
+_VIS = 180.0 - math.degrees(math.acos(1.0 / 4.0))
+SPHERE_THETA_MIN = _VIS + 0.01 * (180.0 - _VIS)
+
+
+def noncentral_exact_rig(name: str, alpha: float, ell: float, theta_min: float, camera) -> str:
+    mirror = ConicMirror(alpha, ell, theta_min, 180.0)
+    fov = mirror.default_fov(camera)
+    x, y, z = camera
+    return HEADER + f'''    <!-- A non-central rig as one sensor: {name}.  The camera at
+         ({x:g}, {y:g}, {z:g}), looking up (+z), with the field of view that
+         just fits the mirror; no single viewpoint, so its line images are
+         validated against the curves of the lines' projected points. -->
+    <integrator type="path"><integer name="max_depth" value="3"/></integrator>
+    <sensor type="catadioptric" id="camera">
+{_conic_params(alpha, ell, theta_min)}
+        <point name="camera_position" x="{x:.17g}" y="{y:.17g}" z="{z:.17g}"/>
+        <float name="fov" value="{fov:.17g}"/>
+        <transform name="to_world"><scale value="$scale"/></transform>
+{FILM}
+    </sensor>
+    <include filename="lines.xml"/>
+</scene>
+'''
+
+
 def main() -> None:
     files = {
         "lines.xml": lines_xml(),
@@ -282,6 +319,12 @@ def main() -> None:
         "hyper_lines_shape.xml": focal_shape_rig("hyper-catadioptric", HYPER),
         "ellipsoid_lines_exact.xml": focal_exact_rig("ellipsoidal", ELLIPSOID),
         "ellipsoid_lines_shape.xml": focal_shape_rig("ellipsoidal", ELLIPSOID),
+        "displaced_lines_exact.xml": noncentral_exact_rig(
+            "the hyper-catadioptric mirror with the camera displaced from its second focus",
+            *HYPER, DISPLACED_CAMERA),
+        "sphere_lines_exact.xml": noncentral_exact_rig(
+            "a spherical mirror of radius 1", 0.0, 1.0,
+            SPHERE_THETA_MIN, SPHERE_CAMERA),
     }
     for name, text in files.items():
         (HERE / name).write_text(text)

@@ -21,7 +21,14 @@ Runs, at 1024 x 1024 on Dr.Jit's LLVM backend:
    analytic conics of the unified model (mean signed distance, and the conic
    shape error ``shape`` against ``shape_px``), with the shape and exact
    tolerances;
-5. ``ellipsoid_lines_exact.xml``: the ellipsoidal rig (exact path).
+5. ``ellipsoid_lines_exact.xml``: the ellipsoidal rig (exact path);
+6. ``displaced_lines_exact.xml`` and ``sphere_lines_exact.xml``: the
+   non-central rigs (the hyper-catadioptric camera displaced from the second
+   focus; a spherical mirror), validated against the curves of the lines'
+   exactly projected points (mean signed distance and shape).
+
+Every quantity is judged within its tolerance plus four of its standard
+errors; the tables say how (``judged``).
 
 Each run also writes ``<run>.omnidir.json``, the rig's unified camera model.
 
@@ -53,6 +60,8 @@ RUNS = [
     ("hyper_exact_l1", "hyper_lines_exact.xml", {"scale": 1}, EXACT_TOL, {}),
     ("hyper_exact_l100", "hyper_lines_exact.xml", {"scale": 100}, EXACT_TOL, {}),
     ("ellipsoid_exact_l1", "ellipsoid_lines_exact.xml", {"scale": 1}, EXACT_TOL, {}),
+    ("displaced_exact_l1", "displaced_lines_exact.xml", {"scale": 1}, EXACT_TOL, {}),
+    ("sphere_exact_l1", "sphere_lines_exact.xml", {"scale": 1}, EXACT_TOL, {}),
 ]
 
 

@@ -14,6 +14,7 @@ import mitsuba as mi
 import numpy as np
 
 from ..atomic import atomic_write
+from ..cameras import UnifiedCamera
 from ..cameras.opencv import sidecar_path, write_sidecar
 from ..errors import RenderError, SceneError
 from .scene import camera as scene_camera
@@ -67,12 +68,15 @@ def write_render_sidecar(scene, render_path, sensor_index=0, camera=None):
     next to its render (:func:`sidecar_path`), atomically.
 
     ``camera`` is the rig's model if the caller has it already
-    (:func:`raycga.rendering.scene.camera` of the scene); otherwise it is built here.
+    (:func:`raycga.rendering.scene.camera` or :func:`~raycga.rendering.scene.rig`
+    of the scene); otherwise it is built here.
     Returns the sidecar's path, or ``None`` (nothing written) when the scene is
     not a central catadioptric rig (:class:`~raycga.errors.SceneError`, e.g. a
     non-central rig or a plain camera).
     """
     cam = camera
+    if cam is not None and not isinstance(cam, UnifiedCamera):
+        return None                  # a non-central rig (TracedRig): no unified model
     if cam is None:
         try:
             cam = scene_camera(scene, sensor_index)

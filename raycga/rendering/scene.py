@@ -24,11 +24,12 @@ import numpy as np
 import mitsuba as mi
 from scipy.linalg import rq
 
-from ..cameras import UnifiedCamera, camera_from_pinhole, camera_from_sensor_params
+from ..cameras import (TracedRig, UnifiedCamera, camera_from_pinhole, camera_from_sensor_params,
+                       traced_rig_from_sensor_params)
 from ..errors import SceneError
 from ..geometry.frames import as_matrix4, clean_similarity, f32_decimal
 
-__all__ = ["Line", "lines", "camera", "scene_sensor"]
+__all__ = ["Line", "lines", "camera", "rig", "scene_sensor"]
 
 
 @dataclass(frozen=True)
@@ -222,3 +223,23 @@ def camera(scene, sensor_index: int = 0) -> UnifiedCamera:
             _param(mparams, "theta_max"), local_from_world)
     except ValueError as e:
         raise SceneError(f"the orthographic camera and the paraboloid: {e}") from e
+
+
+def rig(scene, sensor_index: int = 0) -> UnifiedCamera | TracedRig:
+    """The model of a loaded scene's rig, central or not: its
+    :func:`camera` (a :class:`~raycga.cameras.UnifiedCamera`) for a central
+    rig, else, for raycga's ``catadioptric`` sensor without a single viewpoint
+    (a displaced camera, a spherical mirror, an orthographic camera with
+    ``eccentricity != 1``), its :class:`~raycga.cameras.TracedRig`
+    (:func:`~raycga.cameras.traced_rig_from_sensor_params`).  Other rigs
+    without a single viewpoint raise :class:`~raycga.errors.SceneError`."""
+    sensor = scene_sensor(scene, sensor_index)
+    try:
+        return camera(scene, sensor_index)
+    except SceneError as e:
+        film = sensor.film()
+        W, H = (int(v) for v in film.size())
+        if (sensor.class_name() != "CatadioptricCamera" or "non-central" not in str(e)
+                or tuple(int(v) for v in film.crop_size()) != (W, H)):
+            raise
+        return traced_rig_from_sensor_params(_sensor_params(mi.traverse(sensor)), (W, H))

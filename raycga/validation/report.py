@@ -15,14 +15,14 @@ _COLS = [("index", "line", "{:d}"), ("status", "status", "{}"), ("analytic_r", "
          ("dx", "dx", "{:+.4f}"), ("dy", "dy", "{:+.4f}"), ("centre_error", "|dc|", "{:.4f}"),
          ("radius_error", "dr", "{:+.4f}"), ("mean_signed_distance", "mean_sd", "{:+.4f}"),
          ("centre_se", "se_c", "{:.4f}"), ("rms", "rms", "{:.4f}"), ("n_points", "npts", "{:d}"),
-         ("arc_deg", "arc_deg", "{:.0f}")]
+         ("arc_deg", "arc_deg", "{:.0f}"), ("verdict", "judged", "{}")]
 
 _COLS_CONIC = [("index", "line", "{:d}"), ("status", "status", "{}"), ("conic_kind", "conic", "{}"),
                ("min_radius_px", "rmin_px", "{:.1f}"),
                ("mean_signed_distance", "mean_sd", "{:+.4f}"), ("rms", "rms", "{:.4f}"),
                ("shape_error", "shape", "{:.4f}"), ("centre_error", "|dc|", "{:.4f}"),
                ("radius_error", "dr", "{:+.4f}"), ("n_points", "npts", "{:d}"),
-               ("arc_deg", "arc_deg", "{:.0f}")]
+               ("arc_deg", "arc_deg", "{:.0f}"), ("verdict", "judged", "{}")]
 
 
 def format_table(results, names=None):
@@ -30,17 +30,21 @@ def format_table(results, names=None):
     names, indexed like the lines, shown in a last column).
 
     Results of the para-catadioptric rig (circles) show centre and radius
-    errors; if any result is of another central rig (conics) the columns are the conic's
-    kind, smallest radius of curvature, mean signed distance, RMS, shape
-    error, and centre/radius errors for circles.
+    errors; if any result is of another rig (conics, or the projected curves
+    of a non-central rig) the columns are the curve's kind, smallest radius
+    of curvature, mean signed distance, RMS, shape error, and centre/radius
+    errors for circles.  ``judged`` says per quantity how its verdict was
+    reached (``tol``: within the tolerance-dominated bound, ``se``: within a
+    bound dominated by the standard error, ``unjudged``), for ``c``, ``r``,
+    ``shape`` and ``sd`` (the mean signed distance).
 
     Examples
     --------
     >>> r = LineResult(index=0, status="skipped", reason="demo", model="para",
     ...                circle=CircleFit(analytic_r=500.0))
     >>> print(format_table([r]))  # doctest: +NORMALIZE_WHITESPACE
-    line  status   r_px    dx  dy  |dc|  dr  mean_sd  se_c  rms  npts  arc_deg  reason
-    0     skipped  500.00  -   -   -     -   -        -     -    0     -        demo
+    line  status   r_px    dx  dy  |dc|  dr  mean_sd  se_c  rms  npts  arc_deg  judged  reason
+    0     skipped  500.00  -   -   -     -   -        -     -    0     -        -       demo
     """
     cols = _COLS_CONIC if any(r.model != "para" for r in results) else _COLS
     rows = []

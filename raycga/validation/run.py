@@ -43,18 +43,20 @@ class ValidationRun:
 def validate_scene(scene_path, *, exr=None, spp=None, resolution=None, variant="llvm_ad_rgb",
                    params=None, tolerances=None, max_radius=None, save=None, progress=True,
                    max_se_fraction=None) -> ValidationRun:
-    """Render (or read) a central catadioptric scene and validate its line images.
+    """Render (or read) a catadioptric scene and validate its line images (a
+    central rig's against its analytic line images, a non-central one's
+    against the curves of its lines' projected points).
 
     Returns a :class:`ValidationRun` (per-line results of
     :func:`~raycga.validation.pipeline.validate_line_images`).  Raises
     :class:`~raycga.errors.UsageError` (or its :class:`~raycga.errors.SceneError`)
-    for a scene that is not a central rig of emissive lines or an image that
+    for a scene that is not a catadioptric rig of emissive lines or an image that
     does not fit it.
     """
     R.set_variant(variant)
     scene = R.load_scene(scene_path, resolution, **(params or {}))
     try:
-        cam = S.camera(scene)
+        cam = S.rig(scene)
     except SceneError as e:
         raise SceneError(f"{scene_path}: {e}") from e
     lines = S.lines(scene)
