@@ -42,6 +42,7 @@ demo: $(BUILT)
 	$(BIN)/python -m raycga demo --out renders
 	$(BIN)/python validation/line_images.py --renders renders --out validation/line_images.md
 	$(BIN)/python validation/omnidir_opencv.py --renders renders --out validation/omnidir_opencv.md
+	$(BIN)/python validation/floor.py --out validation/floor.md
 
 test: $(BUILT)
 	$(BIN)/python -m pytest -q --doctest-modules tests raycga

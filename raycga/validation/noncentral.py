@@ -35,7 +35,7 @@ from ..cameras import project
 from .fits import fit_background
 from .forward import ArcBasis, Band, fit_band
 from .records import ConicFit, LineResult
-from .verdicts import judge
+from .verdicts import judge_all
 
 __all__ = ["validate_traced_line_images"]
 
@@ -227,20 +227,12 @@ def _one(k, a, b, rho, rig, PX, VAL, ok, W, H, coarse, gate, others, tol, opt):
     msd, msd_se = float(D.mean()), float(np.sqrt(max(gbar @ fit.cov @ gbar, 0.0)))
     shape, shape_se = float(np.max(np.abs(D))), float(np.max(se_k))
     mf = opt.max_se_fraction if opt.max_se_fraction is not None else 1.0
-    fails, notes, parts, bounds = [], [], [], {}
-    for name, label, err, se, t in (("shape", "shape", shape, shape_se, tol.shape_px),
-                                    ("sd", "mean signed", msd, msd_se, tol.mean_signed_px)):
-        state, bound, how = judge(err, se, t, tol.se_factor, mf)
-        bounds[name] = bound
-        parts.append(f"{name} {how}" if state != "unjudged" else f"{name} unjudged")
-        if state == "unjudged":
-            notes.append(f"{label} not judged: standard error {se:.4f} > {mf:.2g} x {t:g}")
-        elif state == "fail":
-            fails.append(f"{label} {err:+.4f} > {t:g} + {tol.se_factor:g} x {se:.4f}")
-        if name == "shape":
-            base["conic"].shape_judged = state != "unjudged"
+    states, fails, notes, parts, bounds = judge_all(
+        [("shape", shape, shape_se, tol.shape_px), ("sd", msd, msd_se, tol.mean_signed_px)],
+        tol, mf)
+    base["conic"].shape_judged = states["shape"] != "unjudged"
     base["conic"].shape_se = shape_se
-    judged = len(notes) < 2
+    judged = any(v != "unjudged" for v in states.values())
     tang = np.diff(arc_px, axis=0)
     ang = np.unwrap(np.arctan2(tang[:, 1], tang[:, 0]))
     return LineResult(status="fail" if fails else ("pass" if judged else "skipped"),

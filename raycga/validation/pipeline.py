@@ -16,29 +16,34 @@ cylinder of radius ``radius``) the validator runs these stages:
 3. **background** (:func:`_background`): a robust linear fit, per arc bin, of
    the pixels on both sides of the band, so that each pixel's share of the
    emitter is ``(I - B) / (L - B)``;
-4. **locate** (:func:`_locate`): the gated pixels are mapped to directions on
-   the viewing sphere with the camera's exact inverse, and in short bins along
-   the arc (pixels split between neighbouring bins by their footprint) the
-   offset across the band that splits the band's radiance x solid angle into
-   equal halves (area median, each pixel a square of uniform density) is the
-   detected curve point.  On the sphere the band of a cylinder is exactly
-   symmetric about the line's great circle (``|u.n| <= rho |u x m| / |M|`` is
-   even in the offset) for any central camera, so the median has no
-   band-asymmetry bias, unlike an image-plane centroid (biased by the varying
-   scale of the map and the curve's curvature, ~0.01 px for 2-px half-width
-   bands); unlike a centroid over pixel centres it has no pixel-phase error
-   for box-filtered edges;
-5. **verdict** (:mod:`raycga.validation.verdicts`): the detected points against
-   the analytic curve: the mean signed geometric distance (px; positive on the
-   side of the great circle holding the camera's ``-z`` pole, outside the
-   circle for ``xi = 1``), their RMS; for a circle image the fitted circle's
-   centre and radius (:class:`skimage.measure.CircleModel`, then geometric
-   least squares) against the analytic circle, and a secondary small-circle fit
-   on the sphere; for other conics the shape error of a general conic fitted
-   to the points (algebraic start, Sampson refinement): the largest distance
-   between the fitted and the analytic conic over the arc the points span.
-   Centre, radius and shape are judged on arcs of at least ``min_arc_deg``
-   (turning angle of the tangent).
+4. **locate**: by default (``locator='forward'``, :func:`_forward`) the
+   forward model of :mod:`raycga.validation.forward`: every gate pixel in the
+   usable bins against background + amplitude x the exact area of the pixel
+   inside the band (whose edges are where the pixel's ray passes at the
+   cylinder's radius from the line's axis), fitted for the curve's
+   displacement (a circle's ``dr, dcx, dcy``; a conic's five coefficients),
+   the band's width and the amplitude along the arc, with sandwich standard
+   errors; nothing locks to pixel centres.  The older locators
+   (:func:`_locate`: ``'median'``, the area median across the band per 2-px
+   bin on the viewing sphere, where a cylinder's band is symmetric about the
+   line's great circle; ``'centroid'``) give one curve point per bin;
+5. **verdict** (:mod:`raycga.validation.verdicts`): with the forward model
+   (:func:`~raycga.validation.verdicts.forward_verdict`) the displacement
+   over the arc gives the mean signed distance (px; positive on the side of
+   the great circle holding the camera's ``-z`` pole, outside the circle for
+   ``xi = 1``), its RMS and the shape error (the largest distance between the
+   fitted and the analytic curve), and a circle's coefficients its centre and
+   radius; each is judged within its tolerance plus ``se_factor`` standard
+   errors, and left unjudged where its standard error exceeds
+   ``max_se_fraction`` x its tolerance (default 1).  With the older locators
+   a circle (:class:`skimage.measure.CircleModel`, then geometric least
+   squares) or a general conic (algebraic start, Sampson refinement) is
+   fitted to the points and judged against fixed tolerances on arcs of at
+   least ``min_arc_deg``.
+
+Rigs without a single viewpoint (a :class:`~raycga.cameras.TracedRig`) are
+validated by :mod:`raycga.validation.noncentral`, against the curves of their
+lines' exactly projected points.
 
 The result per line is a :class:`~raycga.validation.records.LineResult`;
 :mod:`raycga.validation.report` formats and serialises them.
@@ -465,7 +470,7 @@ def validate_line_images(image, camera, lines, *, max_radius_px=None,
         the arc, which a nearly straight image determines well.
     tolerances : Tolerances, optional
         Defaults: centre and radius 0.05 px, mean signed distance 0.015 px,
-        conic shape 0.05 px.
+        conic shape 0.05 px, each plus 4 standard errors.
     **options
         The fields of :class:`Options`: ``gate_margin_px`` (gate half-width
         beyond the predicted band edge), ``crossing_margin_px`` (extra margin
@@ -474,18 +479,20 @@ def validate_line_images(image, camera, lines, *, max_radius_px=None,
         ``end_trim_px`` (arc trimmed at the segment ends; default ``6 x band
         half-width + gate margin + bin``), ``min_points``, ``min_coverage``
         (fraction of usable bins where the band is detected),
-        ``min_arc_deg`` (centre, radius and shape are judged only over at
-        least this turning angle of the tangent: short arcs determine them
-        poorly, errors growing like 1/arc^2, while the mean signed distance
-        is always judged), ``max_se_fraction`` (if given, centre and radius --
-        and the conic shape -- are also left unjudged where their standard
-        error from the fit exceeds this fraction of their tolerance; a cleanly
-        detected wrong curve has a small standard error and is judged; off by
-        default, so that a noisy image fails rather than passes unjudged),
-        ``keep_points`` (store the detected points in ``LineResult.points``),
-        ``locator`` (``'median'``: area median, exact for box-filtered straight
-        edges when the band is >= ~3 px wide; ``'centroid'``: simpler, with a
-        pixel-phase error of up to ~0.03 px), ``background`` (``'linear'``,
+        ``min_arc_deg`` (older locators: centre, radius and shape are judged
+        only over at least this turning angle of the tangent; the forward
+        locator's standard errors decide instead), ``max_se_fraction``
+        (a quantity whose standard error exceeds this fraction of its
+        tolerance is left unjudged; default 1 with the forward locator, whose
+        bounds add ``Tolerances.se_factor`` standard errors to each
+        tolerance, and off with the older ones, which judge against the
+        tolerances alone), ``keep_points`` (store the detected points in
+        ``LineResult.points``), ``locator`` (``'forward'``, the default: the
+        forward model of :mod:`raycga.validation.forward`; ``'median'``: area
+        median per bin, exact for box-filtered straight edges when the band
+        is >= ~3 px wide and locked to pixel centres for thinner ones;
+        ``'centroid'``: simpler, with a pixel-phase error of up to ~0.03 px),
+        ``background`` (``'linear'``,
         ``'constant'`` or ``'none'``), ``bg_width_px``, ``bg_min_pixels``,
         ``bg_pool_bins``, ``bg_max_fraction``, ``min_separable``.
 

@@ -16,7 +16,8 @@ from ..geometry.imageconics import conic_eval, conic_foot, conic_vec
 from .fits import fit_circle, fit_conic, fit_small_circle
 from .records import CircleFit, LineResult
 
-__all__ = ["judge_circle", "circle_verdict", "conic_verdict", "judge", "forward_verdict"]
+__all__ = ["judge_circle", "circle_verdict", "conic_verdict", "judge", "judge_all",
+           "forward_verdict"]
 
 
 def judge_circle(fit, li, tol, long_arc, max_se_fraction):
@@ -152,6 +153,30 @@ def judge(err, se, tol, se_factor, max_se_fraction):
     return ("pass" if abs(err) <= bound else "fail"), bound, basis
 
 
+#: the quantities' names in the reasons
+_LABEL = {"c": "centre", "r": "radius", "shape": "conic shape", "sd": "mean signed"}
+
+
+def judge_all(checks, tol, max_se_fraction):
+    """:func:`judge` for every ``(name, error, standard error, tolerance)``
+    of ``checks`` (names ``'c'``, ``'r'``, ``'shape'``, ``'sd'``): returns
+    ``(states, fails, notes, parts, bounds)``: per name its state and bound,
+    the failures' and the unjudged quantities' sentences, and the verdict's
+    words per quantity (``'c tol'``, ``'sd se'``, ``'shape unjudged'``)."""
+    z = tol.se_factor
+    states, fails, notes, parts, bounds = {}, [], [], [], {}
+    for name, err, se, t in checks:
+        state, bound, how = judge(err, se, t, z, max_se_fraction)
+        states[name], bounds[name] = state, bound
+        parts.append(f"{name} {how}" if state != "unjudged" else f"{name} unjudged")
+        if state == "unjudged":
+            notes.append(f"{_LABEL[name]} not judged: standard error {se:.4f} > "
+                         f"{max_se_fraction:.2g} x {t:g}")
+        elif state == "fail":
+            fails.append(f"{_LABEL[name]} {err:+.4f} > {t:g} + {z:g} x {se:.4f}")
+    return states, fails, notes, parts, bounds
+
+
 def forward_verdict(li, fit, basis, arc_px, sign, arc_deg, tol, opt, common, is_circle):
     """Verdict from a forward-model fit (:func:`raycga.validation.forward.fit_band`).
 
@@ -170,7 +195,7 @@ def forward_verdict(li, fit, basis, arc_px, sign, arc_deg, tol, opt, common, is_
     msd = float(D.mean())
     msd_se = float(np.sqrt(max(gbar @ fit.cov @ gbar, 0.0)))
     shape, shape_se = float(np.max(np.abs(D))), float(np.max(se_k))
-    z, mf = tol.se_factor, opt.max_se_fraction if opt.max_se_fraction is not None else 1.0
+    mf = opt.max_se_fraction if opt.max_se_fraction is not None else 1.0
     checks = [("sd", msd, msd_se, tol.mean_signed_px)]
     circle = common["circle"]
     conic = common["conic"]
@@ -188,17 +213,7 @@ def forward_verdict(li, fit, basis, arc_px, sign, arc_deg, tol, opt, common, is_
         conic.fit = tuple(float(c) for c in conic_vec(basis.fitted(fit.coef)))
         conic.shape_se = shape_se
         checks = [("shape", shape, shape_se, tol.shape_px)] + checks
-    label = {"c": "centre", "r": "radius", "shape": "conic shape", "sd": "mean signed"}
-    states, fails, notes, parts, bounds = {}, [], [], [], {}
-    for name, err, se, t in checks:
-        state, bound, how = judge(err, se, t, z, mf)
-        states[name], bounds[name] = state, bound
-        parts.append(f"{name} {how}" if state != "unjudged" else f"{name} unjudged")
-        if state == "unjudged":
-            notes.append(f"{label[name]} not judged: standard error {se:.4f} > {mf:.2g} x "
-                         f"{t:g}")
-        elif state == "fail":
-            fails.append(f"{label[name]} {err:+.4f} > {t:g} + {z:g} x {se:.4f}")
+    states, fails, notes, parts, bounds = judge_all(checks, tol, mf)
     if is_circle:
         circle.centre_radius_judged = states["c"] != "unjudged" and states["r"] != "unjudged"
     else:
