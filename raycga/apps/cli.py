@@ -98,16 +98,18 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("-o", "--output", required=True, help="output .exr (a .png preview is written beside)")
     _add_render_options(r)
 
-    v = sub.add_parser("validate", help="validate the line images (circles, conics) of a central "
-                                        "catadioptric scene")
-    v.add_argument("scene", help="Mitsuba XML scene (a central catadioptric rig of emissive lines)")
+    v = sub.add_parser("validate", help="validate the line images (circles, conics, projected "
+                                        "curves) of a catadioptric scene")
+    v.add_argument("scene", help="Mitsuba XML scene (a catadioptric rig of emissive lines: central, "
+                                 "or non-central through the 'catadioptric' sensor)")
     v.add_argument("--exr", help="validate this image instead of rendering the scene")
     v.add_argument("--json", help="write the table as JSON to this file")
     v.add_argument("--save", help="also write the rendered image to this .exr (with its PNG "
                                   "preview and the rig's .omnidir.json, as render does)")
     v.add_argument("--max-radius", type=_positive_float, default=None,
-                   help="validate lines whose image circle has at most this radius, px (default "
-                        "400; conics: the smallest radius of curvature, default no limit)")
+                   help="validate lines whose image circle has at most this radius, px (conics: "
+                        "the smallest radius of curvature; default no limit: the fit's standard "
+                        "errors decide what is judged)")
     v.add_argument("--tol-centre", type=_positive_float, default=0.05,
                    help="tolerance on the centre error, px (default 0.05)")
     v.add_argument("--tol-radius", type=_positive_float, default=0.05,
@@ -115,12 +117,12 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--tol-mean", type=_positive_float, default=0.015,
                    help="tolerance on the mean signed distance, px (default 0.015)")
     v.add_argument("--tol-shape", type=_positive_float, default=0.05,
-                   help="tolerance on the conic shape error (hyperbolic, ellipsoidal rigs), px "
-                        "(default 0.05)")
+                   help="tolerance on the shape error (conics; projected curves of non-central "
+                        "rigs), px (default 0.05)")
     v.add_argument("--max-se-fraction", type=_positive_float, default=None, metavar="F",
-                   help="judge a line's centre and radius only where the circle fit's standard "
-                        "errors are at most F x their tolerances (default: always judge them "
-                        "on arcs of 45 degrees or more)")
+                   help="judge a quantity only where its standard error is at most F x its "
+                        "tolerance (default 1); each judged quantity passes within its "
+                        "tolerance plus 4 standard errors")
     _add_render_options(v)
 
     d = sub.add_parser("demo", help="render and validate the demo scenes (make demo)")

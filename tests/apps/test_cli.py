@@ -112,9 +112,13 @@ def test_validate_exact_scene_passes_and_writes_json(tmp_path):
 
 
 def test_validate_fails_on_the_wrong_mirror(tmp_path):
-    """An image made with a mirror 1% larger than the scene says must fail."""
+    """An image made with a mirror 1% larger than the scene says must fail
+    (the camera's width held at the scene's default, twice the rim radius
+    of the l = 1 mirror: the para rig's image is otherwise the same for any
+    mirror scale)."""
     xml = (SCENES / "lines_exact.xml").read_text().replace(
-        '<float name="semi_latus_rectum" value="1"/>', '<float name="semi_latus_rectum" value="1.01"/>')
+        '<float name="semi_latus_rectum" value="1"/>',
+        '<float name="semi_latus_rectum" value="1.01"/><float name="width" value="4.82842712474619"/>')
     assert "1.01" in xml
     wrong = tmp_path / "wrong.xml"
     wrong.write_text(xml.replace('filename="lines.xml"', f'filename="{SCENES / "lines.xml"}"'))
