@@ -173,7 +173,8 @@ def report(rows, args, cmd, failures, n_checks) -> str:
            "integrator) at scale 1. All errors in pixels. `mean_sd`: the mean signed distance "
            "of a line's detected curve from its analytic image, judged on every line; `|dc|`, "
            "`|dr|` (circles) and `shape` (conics: the largest distance between the fitted and "
-           "the analytic conic over the arc) on arcs of at least 45° (the count in brackets).",
+           "the analytic conic over the arc) where the fit's standard errors determine them "
+           "(the count in brackets); each within its tolerance plus four standard errors.",
            "", "## Machine", ""]
     out += C.machine_facts([f"renders: `{C.rel(args.renders)}` (runs marked *demo* are the "
                             "demo's records in `summary.json`, not rendered again; runs marked "

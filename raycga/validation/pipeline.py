@@ -99,7 +99,7 @@ class Options:
     keep_points: bool = False
     locator: str = "forward"
     background: str = "linear"
-    bg_width_px: float = 3.0
+    bg_width_px: float = 4.0
     bg_min_pixels: int = 3
     bg_pool_bins: int = 1
     bg_max_fraction: float = 0.5
