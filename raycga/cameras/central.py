@@ -39,7 +39,9 @@ def camera_from_sensor_params(params, resolution, *, rtol=1e-6):
     ----------
     params : mapping
         ``eccentricity``, ``semi_latus_rectum``, ``theta_min``, ``theta_max``
-        (degrees, the mirror patch), ``world_from_local`` (4x4), ``width`` (orthographic
+        (degrees, the mirror patch; ``theta_min`` defaults to the sensor's
+        :meth:`ConicMirror.default_theta_min_deg`), ``to_world`` (4x4, the
+        rig's ``world_from_local``), ``width`` (orthographic
         image width, local units), ``perspective`` (bool; default False),
         ``fov`` (full horizontal field of view, degrees, of the perspective
         camera), ``camera_position`` (local; default ``F2``).
@@ -73,7 +75,7 @@ def camera_from_sensor_params(params, resolution, *, rtol=1e-6):
     W, H = int(resolution[0]), int(resolution[1])
     alpha = float(_param(params, "eccentricity", 1.0))
     ell = float(_param(params, "semi_latus_rectum", 1.0))
-    tmin = float(_param(params, "theta_min", 45.0))
+    tmin = float(_param(params, "theta_min", ConicMirror.default_theta_min_deg(alpha)))
     tmax = float(_param(params, "theta_max", 180.0))
     world_from_local = as_matrix4(_param(params, "to_world"))
     perspective = bool(_param(params, "perspective", False))

@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 from raycga import cga
 from raycga.cameras import (UnifiedCamera, camera_from_pinhole, camera_from_sensor_params,
                             opencv_project)
-from raycga.geometry import conic_type, second_focus, semi_latus_rectum_from_foci
+from raycga.geometry import ConicMirror, conic_type, second_focus, semi_latus_rectum_from_foci
 from raycga.cameras import TracedRig
 from raycga.errors import SceneError
 
@@ -477,3 +477,11 @@ def test_doctests():
     r = doctest.testmod(m, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE,
                         extraglobs={"np": np})
     assert r.failed == 0 and r.attempted > 15
+
+
+def test_sensor_params_default_theta_min_is_the_sensors():
+    """Without theta_min the model takes the sensor's default (a quarter of the way
+    from the eccentricity's limit to 180 degrees), not 45 degrees for every mirror."""
+    p = {"eccentricity": 1.8, "semi_latus_rectum": 1.0, "perspective": True, "fov": 40.0}
+    cam = camera_from_sensor_params(p, (256, 256))
+    assert cam.theta_min == ConicMirror.default_theta_min_deg(1.8) > 45.0
