@@ -31,7 +31,8 @@ that of the osculating disk (or its complement) in the square, in closed form
 exact for a circular edge (the para rig's circles) and within the change of
 curvature over the pixel otherwise; nearly straight edges (``|kappa| <
 1e-7``) use the half-plane's trapezoidal CDF
-(:func:`~raycga.validation.arcs.box2_cdf`).  With both edges, ``c = A_in(+) + A_in(-) - 1`` (clipped to [0, 1]).
+(:func:`~raycga.validation.arcs.box2_cdf`).  With both edges, ``c = A_in(+)
++ A_in(-) - 1`` (clipped to [0, 1]).
 Unlike a per-bin centroid or median over pixels, nothing here locks to pixel
 centres: a band of any width (0.2 px included) along a pixel row or column is
 modelled as exactly as an oblique one.
@@ -55,7 +56,7 @@ from scipy.optimize import least_squares
 
 from .arcs import box2_cdf
 
-__all__ = ["edge_area", "Band", "BandFit", "fit_band"]
+__all__ = ["edge_area", "Band", "BandFit", "fit_band", "CircleBasis", "ConicBasis", "ArcBasis"]
 
 
 _CORNERS = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])
