@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.optimize import least_squares
+from skimage.filters import threshold_otsu
 from skimage.measure import CircleModel
 
 from ..geometry.imageconics import conic_foot, conic_mat  # noqa: F401  (conic_foot: doctests)
 
-__all__ = ["fit_circle", "fit_conic", "fit_small_circle", "fit_background"]
+__all__ = ["band_threshold", "fit_circle", "fit_conic", "fit_small_circle", "fit_background"]
 
 
 def fit_circle(pts):
@@ -167,3 +168,23 @@ def fit_background(kb, o, v, nbins, order=1, min_side=3, pool=1, n_iter=2, clip=
     npos = np.bincount(K, weights=wgt * (O > 0), minlength=nbins)
     ok = (nneg >= min_side * (2 * pool + 1)) & (npos >= min_side * (2 * pool + 1))
     return coef, ok
+
+
+def band_threshold(values):
+    """The threshold that tells a band's pixels from the background in a gate:
+    Otsu's (:func:`skimage.filters.threshold_otsu`), or the gate's median (the
+    background: the band is its minority) plus 5 robust sigmas where that is
+    lower -- a band much narrower than a pixel stands out of the noise but not
+    always above Otsu's threshold.  ``inf`` for an empty or constant gate.
+
+    >>> float(band_threshold(np.r_[np.zeros(90), np.full(10, 0.3)]))
+    0.0
+    """
+    v = np.asarray(values, dtype=np.float64)
+    try:
+        thr = float(threshold_otsu(v))
+    except ValueError:
+        return np.inf
+    med = float(np.median(v))
+    return min(thr, med + 5.0 * 1.4826 * float(np.median(np.abs(v - med))))
+

@@ -28,11 +28,10 @@ with the same instrument as the central rigs' (:mod:`raycga.validation.forward`)
 from __future__ import annotations
 
 import numpy as np
-from skimage.filters import threshold_otsu
 from skimage.morphology import dilation, disk
 
 from ..cameras import project
-from .fits import fit_background
+from .fits import band_threshold, fit_background
 from .forward import ArcBasis, Band, fit_band
 from .records import ConicFit, LineResult
 from .verdicts import judge_all
@@ -172,13 +171,7 @@ def _one(k, a, b, rho, rig, PX, VAL, ok, W, H, coarse, gate, others, tol, opt):
     idx, kb = idx[sel], kb[sel]
     vals = VAL[idx]
     # detect
-    med = float(np.median(vals))
-    thr = med + 5.0 * 1.4826 * float(np.median(np.abs(vals - med)))
-    try:
-        thr = min(thr, float(threshold_otsu(vals)))
-    except ValueError:
-        pass
-    det = vals > thr
+    det = vals > band_threshold(vals)
     has = np.bincount(kb[det], minlength=nbins) > 0
     coverage = float(has[usable].mean())
     base.update(coverage=coverage, band_halfwidth_px=hpx)

@@ -69,13 +69,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from skimage.filters import threshold_otsu
 from skimage.morphology import dilation, disk
 
 from ..cameras import TracedRig, UnifiedCamera
 from ..geometry.imageconics import conic_curvature_radius, conic_vec
 from .arcs import ArcGeometry, PixelModel, box2_cdf
-from .fits import fit_background
+from .fits import band_threshold, fit_background
 from .forward import Band, CircleBasis, ConicBasis, fit_band
 from .noncentral import validate_traced_line_images
 from .records import CircleFit, ConicFit, LineResult, Tolerances
@@ -285,16 +284,7 @@ def _dilated(idx, mask, W):
 def _detect(vals, idx, split, bins, W, opt, base):
     """The band from the image alone: Otsu's threshold over the usable gate, its
     coverage of the arc bins and the support (the detected band dilated by 2 px)."""
-    try:
-        gv = vals[split.cbin_ok]
-        thr = threshold_otsu(gv)
-        # bands much narrower than a pixel stand out of the noise but not
-        # always above Otsu's threshold: also take the gate's median (the
-        # background: the band is its minority) plus 5 robust sigmas
-        med = float(np.median(gv))
-        thr = min(thr, med + 5.0 * 1.4826 * float(np.median(np.abs(gv - med))))
-    except ValueError:
-        thr = np.inf
+    thr = band_threshold(vals[split.cbin_ok])
     det = vals > thr
     has = (np.bincount(split.cbin[split.cbin_ok & det], minlength=bins.n) > 0) \
         if np.isfinite(thr) else np.zeros(bins.n, bool)
