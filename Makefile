@@ -47,8 +47,8 @@ demo: $(BUILT)
 test: $(BUILT)
 	$(BIN)/python -m pytest -q --doctest-modules tests raycga
 
-# The numpy layers (cga, geometry, cameras, validation, animation) in seconds:
-# no plugins needed, the 'mitsuba' tests deselected.
+# The numpy layers (cga, geometry, cameras, validation, animation) without
+# building the plugins: the 'mitsuba' tests deselected.
 test-fast: $(DEPS)
 	$(BIN)/python -m pytest -q --doctest-modules -m "not mitsuba" tests raycga
 
