@@ -26,7 +26,7 @@ while handling another keeps it as its cause (``raise ... from err``).
 from __future__ import annotations
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERNAL",
-           "RaycgaError", "UsageError", "SceneError", "RenderError"]
+           "RaycgaError", "UsageError", "SceneError", "NonCentralError", "RenderError"]
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -46,6 +46,11 @@ class UsageError(RaycgaError, ValueError):
 
 class SceneError(UsageError):
     """The scene is not a rig raycga can model (the message says why)."""
+
+
+class NonCentralError(SceneError):
+    """The rig has no single viewpoint, so no unified camera model; its
+    :class:`~raycga.cameras.TracedRig` still models it."""
 
 
 class RenderError(RaycgaError, RuntimeError):

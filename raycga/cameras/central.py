@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from ..errors import SceneError
+from ..errors import NonCentralError, SceneError
 from ..geometry.frames import as_matrix4
 from ..geometry.mirror import ConicMirror, second_focus
 from .traced import TracedRig
@@ -70,7 +70,7 @@ def camera_from_sensor_params(params, resolution, *, rtol=1e-6):
     >>> camera_from_sensor_params(p, (512, 512))   # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    raycga.errors.SceneError: the perspective camera is displaced from the mirror's second focus ...
+    raycga.errors.NonCentralError: the perspective camera is displaced from the mirror's second focus ...
     """
     W, H = int(resolution[0]), int(resolution[1])
     alpha = float(_param(params, "eccentricity", 1.0))
@@ -82,7 +82,7 @@ def camera_from_sensor_params(params, resolution, *, rtol=1e-6):
     try:
         if not perspective:
             if abs(alpha - 1.0) > 1e-7:
-                raise SceneError(
+                raise NonCentralError(
                     f"an orthographic camera with a mirror of eccentricity {alpha:g} has no single "
                     "viewpoint (only the paraboloid, eccentricity 1, focuses parallel rays): "
                     "non-central, no unified camera model")
@@ -203,21 +203,21 @@ def camera_from_pinhole(alpha, ell, K_pin, R_pin, position, resolution, theta_mi
     >>> camera_from_pinhole(0.0, 1.0, K, R, [0, 0, 2.0], (200, 200), 90.0, 180.0)
     Traceback (most recent call last):
     ...
-    raycga.errors.SceneError: a spherical mirror (eccentricity 0) has no single viewpoint: non-central, no unified camera model
+    raycga.errors.NonCentralError: a spherical mirror (eccentricity 0) has no single viewpoint: non-central, no unified camera model
     """
     alpha, ell = float(alpha), float(ell)
     if alpha == 0.0:
-        raise SceneError("a spherical mirror (eccentricity 0) has no single viewpoint: "
-                         "non-central, no unified camera model")
+        raise NonCentralError("a spherical mirror (eccentricity 0) has no single viewpoint: "
+                              "non-central, no unified camera model")
     if abs(alpha - 1.0) <= 1e-7:
-        raise SceneError("a perspective camera with a paraboloid has no single viewpoint "
-                         "(the paraboloid's second focus is at infinity: use the orthographic "
-                         "camera): non-central, no unified camera model")
+        raise NonCentralError("a perspective camera with a paraboloid has no single viewpoint "
+                              "(the paraboloid's second focus is at infinity: use the "
+                              "orthographic camera): non-central, no unified camera model")
     z2 = second_focus(alpha, ell)
     cp = np.asarray(position, dtype=np.float64).ravel()
     off = float(np.linalg.norm(cp - [0.0, 0.0, z2]))
     if off > rtol * max(abs(z2), ell):
-        raise SceneError(
+        raise NonCentralError(
             f"the perspective camera is displaced from the mirror's second focus "
             f"(0, 0, {z2:.6g}) by {off:.3g} local units: non-central, no unified camera model")
     R_pin = np.array(R_pin, dtype=np.float64)

@@ -26,7 +26,7 @@ from scipy.linalg import rq
 
 from ..cameras import (TracedRig, UnifiedCamera, camera_from_pinhole, camera_from_sensor_params,
                        traced_rig_from_sensor_params)
-from ..errors import SceneError
+from ..errors import NonCentralError, SceneError
 from ..geometry.frames import as_matrix4, clean_similarity, f32_decimal
 
 __all__ = ["Line", "lines", "camera", "rig", "scene_sensor"]
@@ -198,9 +198,10 @@ def camera(scene, sensor_index: int = 0) -> UnifiedCamera:
     if found is None:
         other = _find_mirror(scene, ("Hyperboloid", "Spheroid"))
         if other is not None:
-            raise SceneError(f"an orthographic camera with a '{_MIRRORS[other[0].class_name()]}' "
-                             "mirror has no single viewpoint (only the paraboloid focuses parallel "
-                             "rays): non-central, no unified camera model")
+            raise NonCentralError(f"an orthographic camera with a "
+                                  f"'{_MIRRORS[other[0].class_name()]}' mirror has no single "
+                                  "viewpoint (only the paraboloid focuses parallel rays): "
+                                  "non-central, no unified camera model")
         raise SceneError("an orthographic sensor but no 'paraboloid' mirror in the scene")
     mirror, mparams = found
     local_from_world = np.linalg.inv(as_matrix4(mparams["to_world"]))
@@ -232,14 +233,12 @@ def rig(scene, sensor_index: int = 0) -> UnifiedCamera | TracedRig:
     (a displaced camera, a spherical mirror, an orthographic camera with
     ``eccentricity != 1``), its :class:`~raycga.cameras.TracedRig`
     (:func:`~raycga.cameras.traced_rig_from_sensor_params`).  Other rigs
-    without a single viewpoint raise :class:`~raycga.errors.SceneError`."""
-    sensor = scene_sensor(scene, sensor_index)
+    without a single viewpoint raise :class:`~raycga.errors.NonCentralError`."""
     try:
         return camera(scene, sensor_index)
-    except SceneError as e:
-        film = sensor.film()
-        W, H = (int(v) for v in film.size())
-        if (sensor.class_name() != "CatadioptricCamera" or "non-central" not in str(e)
-                or tuple(int(v) for v in film.crop_size()) != (W, H)):
+    except NonCentralError:
+        sensor = scene_sensor(scene, sensor_index)
+        if sensor.class_name() != "CatadioptricCamera":
             raise
+        W, H = (int(v) for v in sensor.film().size())
         return traced_rig_from_sensor_params(_sensor_params(mi.traverse(sensor)), (W, H))
