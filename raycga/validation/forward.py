@@ -56,7 +56,8 @@ from scipy.optimize import least_squares
 
 from .arcs import box2_cdf
 
-__all__ = ["edge_area", "Band", "BandFit", "fit_band", "CircleBasis", "ConicBasis", "ArcBasis"]
+__all__ = ["edge_area", "line_frame", "axis_coordinates", "Band", "BandFit", "fit_band",
+           "CircleBasis", "ConicBasis", "ArcBasis"]
 
 
 _CORNERS = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])
@@ -143,6 +144,37 @@ def edge_area(q, n, kappa):
     return np.clip(out, 0.0, 1.0)
 
 
+def line_frame(p0, p1):
+    """The frame of the line ``p0 -> p1`` (local): ``(m, n, e_a, e_b)``, its
+    unit direction, the unit normal of its plane with the focus (``p0 x m``),
+    and the arc frame of :class:`~raycga.cameras.LineImage` (``e_a`` towards
+    ``p0``, ``e_b = n x e_a``)."""
+    a = np.asarray(p0, dtype=np.float64)
+    b = np.asarray(p1, dtype=np.float64)
+    m = (b - a) / np.linalg.norm(b - a)
+    n = np.cross(a, m)
+    n /= np.linalg.norm(n)
+    e_a = a / np.linalg.norm(a)
+    return m, n, e_a, np.cross(n, e_a)
+
+
+def axis_coordinates(o, d, a, m, e_a, e_b):
+    """Rays ``(o, d)`` (N, 3) against the axis ``a + s m``: ``G`` (F1), the arc
+    parameter ``psi`` (frame ``e_a, e_b``) of the axis point nearest to each
+    ray, and whether that point lies ahead along the ray (not behind its
+    origin).  NaN where a ray is parallel to the axis."""
+    c = np.cross(d, m)
+    w = o - a
+    dm = d @ m
+    with np.errstate(invalid="ignore", divide="ignore"):
+        G = np.einsum("ij,ij->i", w, c) / np.linalg.norm(c, axis=-1)
+        s = (w @ m - np.einsum("ij,ij->i", w, d) * dm) / (1.0 - dm * dm)
+    X = a + s[:, None] * m
+    psi = np.arctan2(X @ e_b, X @ e_a)
+    ahead = np.einsum("ij,ij->i", X - o, d) > 0
+    return G, psi, ahead
+
+
 def _perp(v):
     return np.stack([-v[:, 1], v[:, 0]], axis=-1)
 
@@ -186,19 +218,14 @@ class Band:
 
     def __init__(self, rig, p0, p1, rho, px, h=0.5):
         self.a = np.asarray(p0, dtype=np.float64)
-        b = np.asarray(p1, dtype=np.float64)
-        self.m = (b - self.a) / np.linalg.norm(b - self.a)
+        self.m, self.n_line, self.e_a, self.e_b = line_frame(self.a, p1)
         self.rho = float(rho)
         self.px = np.asarray(px, dtype=np.float64)
         N = self.px.shape[0]
-        n = np.cross(self.a, self.m)
-        self.n_line = n / np.linalg.norm(n)
-        self.e_a = self.a / np.linalg.norm(self.a)
-        self.e_b = np.cross(self.n_line, self.e_a)
         P = (self.px[None, :, :] + h * self._STENCIL[:, None, :]).reshape(-1, 2)
         o, d, ok = rig.local_rays(P)
-        c = np.cross(d, self.m)
-        Gs = (np.einsum("ij,ij->i", o - self.a, c) / np.linalg.norm(c, axis=-1)).reshape(9, N)
+        G, psi, ahead = axis_coordinates(o, d, self.a, self.m, self.e_a, self.e_b)
+        Gs = G.reshape(9, N)
         self.ok = ok.reshape(9, N).all(axis=0) & np.isfinite(Gs).all(axis=0)
         G0 = Gs[0]
         gx = (Gs[1] - Gs[2]) / (2 * h)
@@ -213,16 +240,7 @@ class Band:
         self.gnorm = np.where(gn > 0, gn, np.nan)
         self.nu = self.grad / self.gnorm[:, None]
         self.foot = self.px - (G0 / self.gnorm)[:, None] * self.nu
-        # the axis point nearest to the pixel's ray, and its arc parameter
-        o0, d0 = o[:N], d[:N]
-        w = o0 - self.a
-        dm = d0 @ self.m
-        with np.errstate(invalid="ignore", divide="ignore"):
-            s = (w @ self.m - np.einsum("ij,ij->i", w, d0) * dm) / (1.0 - dm * dm)
-        X = self.a + s[:, None] * self.m
-        self.psi = np.arctan2(X @ self.e_b, X @ self.e_a)
-        #: the axis lies ahead along the ray (not behind its origin)
-        self.ahead = np.einsum("ij,ij->i", X - o0, d0) > 0
+        self.psi, self.ahead = psi[:N], ahead[:N]
         self.edges = [self._edge(+self.rho), self._edge(-self.rho)]
 
     def _edge(self, level):
@@ -269,10 +287,6 @@ class Band:
         am = edge_area(qm + (s - 0.5 * w)[:, None] * nm, nm, km)
         return np.clip(ap + am - 1.0, 0.0, 1.0)
 
-    def halfwidth_px(self):
-        """The band's half-width at each pixel, px (``rho / |grad G|``)."""
-        return self.rho / self.gnorm
-
 
 @dataclass
 class BandFit:
@@ -306,6 +320,16 @@ class BandFit:
         phi = np.atleast_2d(phi)
         return phi @ self.coef, np.sqrt(np.maximum(np.einsum("ki,ij,kj->k", phi, self.cov, phi),
                                                    0.0))
+
+    def along_arc(self, phi):
+        """The displacement at points spread along the arc (basis values ``phi``
+        (K, nb), signed as the result's distances): ``(D, mean, its standard
+        error, max |D|, the largest standard error of D)`` -- the mean signed
+        distance and the shape error with their standard errors."""
+        D, se = self.displacement(phi)
+        g = np.mean(phi, axis=0)
+        return (D, float(D.mean()), float(np.sqrt(max(g @ self.cov @ g, 0.0))),
+                float(np.max(np.abs(D))), float(np.max(se)))
 
 
 def fit_band(band, values, background, phi, *, phi_arc=None, fit_width=True, amp_degree=2,
@@ -397,8 +421,6 @@ class CircleBasis:
     """Displacements of a circle (centre ``(cx, cy)``): ``D = dr + dc . e``
     along the outward unit radial ``e``, coefficients ``(dr, dcx, dcy)``."""
 
-    names = ("dr", "dcx", "dcy")
-
     def __init__(self, cx, cy):
         self.c = np.array([cx, cy], dtype=np.float64)
 
@@ -415,8 +437,6 @@ class ConicBasis:
     ``E_j`` an orthonormal basis of the symmetric matrices orthogonal to
     ``C``) moves the curve by ``D = -sum_j x_j (h^T E_j h) / |grad (h^T C h)|``
     along ``grad (h^T C h)`` (first order)."""
-
-    names = ("q1", "q2", "q3", "q4", "q5")
 
     def __init__(self, C, centre, scale):
         self.T = np.array([[scale, 0.0, centre[0]], [0.0, scale, centre[1]], [0.0, 0.0, 1.0]])
@@ -466,7 +486,6 @@ class ArcBasis:
 
     def __init__(self, lo, hi, degree=3):
         self.lo, self.hi, self.degree = float(lo), float(hi), int(degree)
-        self.names = tuple(f"P{k}" for k in range(self.degree + 1))
 
     def phi(self, psi):
         t = 2.0 * (np.asarray(psi, dtype=np.float64) - self.lo) / (self.hi - self.lo) - 1.0

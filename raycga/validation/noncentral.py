@@ -32,7 +32,7 @@ from skimage.morphology import dilation, disk
 
 from ..cameras import project
 from .fits import band_threshold, fit_background
-from .forward import ArcBasis, Band, fit_band
+from .forward import ArcBasis, Band, axis_coordinates, fit_band, line_frame
 from .records import ConicFit, LineResult
 from .verdicts import judge_all
 
@@ -41,29 +41,13 @@ __all__ = ["validate_traced_line_images"]
 _N_ARC = 768          # samples of the projected curve per line
 
 
-def _line_frame(a, b):
-    m = (b - a) / np.linalg.norm(b - a)
-    n = np.cross(a, m)
-    n /= np.linalg.norm(n)
-    e_a = a / np.linalg.norm(a)
-    return m, n, e_a, np.cross(n, e_a)
-
-
 def _coarse(o, d, ok, a, b, W, H):
     """``G``, ``|grad G|`` (px, from the grid), ``psi`` and ``ahead`` at every pixel."""
-    m, _, e_a, e_b = _line_frame(a, b)
-    c = np.cross(d, m)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        G = np.where(ok, np.einsum("ij,ij->i", o - a, c) / np.linalg.norm(c, axis=-1), np.nan)
-        gy, gx = np.gradient(G.reshape(H, W))
-        gn = np.hypot(gx, gy).ravel()
-        w = o - a
-        dm = d @ m
-        s = (w @ m - np.einsum("ij,ij->i", w, d) * dm) / (1.0 - dm * dm)
-    X = a + s[:, None] * m
-    psi = np.arctan2(X @ e_b, X @ e_a)
-    ahead = np.einsum("ij,ij->i", X - o, d) > 0
-    return G, gn, psi, ahead
+    m, _, e_a, e_b = line_frame(a, b)
+    G, psi, ahead = axis_coordinates(o, d, a, m, e_a, e_b)
+    G = np.where(ok, G, np.nan)
+    gy, gx = np.gradient(G.reshape(H, W))
+    return G, np.hypot(gx, gy).ravel(), psi, ahead
 
 
 def _dilate(mask, W, H):
@@ -113,7 +97,7 @@ class _Stop(Exception):
 def _one(k, a, b, rho, rig, PX, VAL, ok, W, H, coarse, gate, others, tol, opt):
     base = dict(index=k, model="traced", conic=ConicFit(kind="projected"))
     G, gn, psi_px, ahead = coarse
-    m, n, e_a, e_b = _line_frame(a, b)
+    m, _, e_a, e_b = line_frame(a, b)
     psi_end = float(np.arctan2(b @ e_b, b @ e_a))
     # predict: the projected curve of the line's points along psi
     psi = np.linspace(0.0, psi_end, _N_ARC)
@@ -214,11 +198,7 @@ def _one(k, a, b, rho, rig, PX, VAL, ok, W, H, coarse, gate, others, tol, opt):
     nu = Band(rig, a, b, rho, arc_px).nu
     centre = np.array([0.5 * W, 0.5 * H])
     sign = np.sign(np.einsum("ij,ij->i", nu, arc_px - centre))
-    phi_s = basis.phi(psi_k) * sign[:, None]
-    D, se_k = fit.displacement(phi_s)
-    gbar = phi_s.mean(axis=0)
-    msd, msd_se = float(D.mean()), float(np.sqrt(max(gbar @ fit.cov @ gbar, 0.0)))
-    shape, shape_se = float(np.max(np.abs(D))), float(np.max(se_k))
+    D, msd, msd_se, shape, shape_se = fit.along_arc(basis.phi(psi_k) * sign[:, None])
     mf = opt.max_se_fraction if opt.max_se_fraction is not None else 1.0
     states, fails, notes, parts, bounds = judge_all(
         [("shape", shape, shape_se, tol.shape_px), ("sd", msd, msd_se, tol.mean_signed_px)],

@@ -420,8 +420,7 @@ def _forward(li, g, camera, model, idx, excl, vals, B, split, bins, has, opt, to
         ang = np.unwrap(np.arctan2(nrm_k[:, 1], nrm_k[:, 0]))
     arc_deg = float(np.degrees(ang.max() - ang.min()))
     common = dict(common, n_pixels=int(fit.n_pixels))
-    return forward_verdict(li, fit, basis, arc_px, sign, arc_deg, tol, opt, common,
-                           li.kind == "circle")
+    return forward_verdict(li, fit, basis, arc_px, sign, arc_deg, tol, opt, common)
 
 
 def _analytic_arc(g, mpsi, dpsi):

@@ -177,7 +177,7 @@ def judge_all(checks, tol, max_se_fraction):
     return states, fails, notes, parts, bounds
 
 
-def forward_verdict(li, fit, basis, arc_px, sign, arc_deg, tol, opt, common, is_circle):
+def forward_verdict(li, fit, basis, arc_px, sign, arc_deg, tol, opt, common):
     """Verdict from a forward-model fit (:func:`raycga.validation.forward.fit_band`).
 
     ``arc_px`` are points of the analytic curve along the judged arc (one per
@@ -189,13 +189,9 @@ def forward_verdict(li, fit, basis, arc_px, sign, arc_deg, tol, opt, common, is_
     and radius.  Every quantity is judged by :func:`judge`.
     """
     phi_k, nrm = basis(arc_px)
-    phi_s = phi_k * sign[:, None]
-    D, se_k = fit.displacement(phi_s)
-    gbar = phi_s.mean(axis=0)
-    msd = float(D.mean())
-    msd_se = float(np.sqrt(max(gbar @ fit.cov @ gbar, 0.0)))
-    shape, shape_se = float(np.max(np.abs(D))), float(np.max(se_k))
+    D, msd, msd_se, shape, shape_se = fit.along_arc(phi_k * sign[:, None])
     mf = opt.max_se_fraction if opt.max_se_fraction is not None else 1.0
+    is_circle = li.kind == "circle"
     checks = [("sd", msd, msd_se, tol.mean_signed_px)]
     circle = common["circle"]
     conic = common["conic"]
