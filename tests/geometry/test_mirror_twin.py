@@ -375,10 +375,17 @@ def test_conic_mirror_names_are_twins():
         assert re.search(rf"\b{name}\s*[\[(]", level), f"ConicMirror::{name} not in conic_mirror.h"
         assert callable(getattr(ConicMirror, name, None)), f"ConicMirror.{name} not in mirror.py"
     # every C++ method is classified: a new one needs a Python twin or a place here
-    unknown = funcs - set(MIRROR_TWINS) - MIRROR_CPP_ONLY
-    assert not unknown, f"conic_mirror.h's ConicMirror has untwinned methods {sorted(unknown)}"
-    gone = MIRROR_CPP_ONLY - funcs
-    assert not gone, f"conic_mirror.h's ConicMirror no longer has {sorted(gone)}"
+    _assert_classified(funcs, MIRROR_TWINS, MIRROR_CPP_ONLY, "conic_mirror.h's ConicMirror",
+                       "methods")
+
+
+def _assert_classified(funcs, twins, cpp_only, where, what):
+    """Every C++ name ``funcs`` is a twin or listed C++-only, and every listed
+    C++-only name still exists."""
+    unknown = funcs - set(twins) - cpp_only
+    assert not unknown, f"{where} has untwinned {what} {sorted(unknown)}"
+    gone = cpp_only - funcs
+    assert not gone, f"{where} no longer has {sorted(gone)}"
 
 
 def test_conic_h_names_are_twins():
@@ -389,10 +396,7 @@ def test_conic_h_names_are_twins():
         assert name in funcs, f"{name} not in conic.h"
         assert callable(getattr(pymirror, name, None)), f"{name} not in raycga.geometry.mirror"
         assert name in pymirror.__all__
-    unknown = funcs - set(CONIC_TWINS) - CONIC_CPP_ONLY
-    assert not unknown, f"conic.h has untwinned functions {sorted(unknown)}"
-    gone = CONIC_CPP_ONLY - funcs
-    assert not gone, f"conic.h no longer has {sorted(gone)}"
+    _assert_classified(funcs, CONIC_TWINS, CONIC_CPP_ONLY, "conic.h", "functions")
 
 
 def test_the_name_parser_sees_renames():
