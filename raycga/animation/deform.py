@@ -28,8 +28,10 @@ branch-free float64 operations per vertex (no multivector is formed), either
 in numpy (in place, in cache-sized blocks, ``threads`` chunks in parallel) or
 traced into one kernel by Dr.Jit's LLVM backend; see
 ``benchmarks/bench_deform.py``.  Key rotors with a dilation (§3.4) go through
-the general rotor path (:func:`~raycga.cga.rotors.rotor_exp` and the versor's
-5x5 matrix), which is exact but slower.
+the general rotor path (:func:`~raycga.cga.rotors.rotor_exp` and the rotor's
+affine map read off its components, :func:`~raycga.cga.rotors.apply_to_points`),
+which is exact (to ``eps`` of the mesh's extent, however far from the origin)
+but slower.
 
 Examples
 --------
@@ -466,7 +468,7 @@ def _check_lam(lam) -> float:
 
 
 def _general_path(x: np.ndarray, G: np.ndarray) -> np.ndarray:
-    """Any generators (with dilation): vertex rotors and their 5x5 matrices."""
+    """Any generators (with dilation): a rotor per vertex and its affine map."""
     R = _exp7(G.T)
     out = np.empty_like(x)
     step = 8192

@@ -76,11 +76,13 @@ import numpy as np
 
 from ..cga.algebra import Multivector
 from ..cga.conformal import G41
-from ..cga.rotors import (apply_to_points, bivector, bivector_parts, dilation, rotor_exp,
-                         rotor_from_matrix, rotor_log, rotor_to_quaternion,
-                         quaternion_to_rotor)
+from ..cga.rotors import (bivector, bivector_parts, dilation, rotor_exp, rotor_from_matrix,
+                         rotor_log, rotor_to_quaternion, quaternion_to_rotor, similarity_map,
+                         similarity_product)
 from ..cga.rotors import translation as _translation
 from ..cga.rotors import _E1234, _E1235, _EI4, _EI5
+# the blades E e4, E e5 (E spatial): the n part Y n = Y e4 + Y e5 of a rotor
+from ..cga.rotors import _NPART, _S4 as _N4, _S5 as _N5
 
 __all__ = [
     "SCHEMES", "key_rotors", "key_times", "lerp", "quadratic_bivector", "unwrap_generators",
@@ -89,6 +91,10 @@ __all__ = [
 ]
 
 SCHEMES = ("linear", "quadratic", "cubic", "bezier")
+
+#: products of pose rotors: the translation parts are never multiplied together
+#: (their |c|^2 products cancel exactly, n n = 0, but not in floating point)
+_mul = similarity_product
 
 _SQ = G41.square_signs          # <e_i ~e_i>_0 per blade: <A ~B>_0 = sum a_i b_i sq_i
 _ODD = (G41.grades % 2) == 1
@@ -201,6 +207,19 @@ def _rotors_from_matrices(M: np.ndarray) -> Multivector:
 
 
 def _check_rotors(R: Multivector) -> Multivector:
+    """Validated, normalised (``R ~R = 1``) key rotors: even, fixing ``n``, versors.
+
+    A rotor that fixes the point at infinity is ``R = A + Y n`` with ``A = A0 +
+    A1 N`` (the rotation and dilation, no ``n`` content) and ``Y n`` (the
+    translation part, of size ``|c|``).  ``R ~R = A ~A + (Y n ~A + A ~(Y n))``
+    exactly (``n n = 0``: the ``|c|^2`` products of the translation part with
+    itself cancel identically, but in floating point only to ``eps |c|^2``, so
+    ``R ~R`` computed as a whole is not a scalar to better than that for a far
+    translated pose).  Each of the two parts is held to ``1e-9`` of the size of
+    what it is made of: ``A ~A`` of ``|A|^2``, the cross part of ``|A| |Y|``;
+    the first ``1e-9`` is a relative deviation of the rotation or dilation
+    from a versor, the second one of the translation part (whatever ``|c|``).
+    """
     d = R.data
     if not np.all(np.isfinite(d)):
         raise ValueError("key rotors have non-finite components")
@@ -208,20 +227,28 @@ def _check_rotors(R: Multivector) -> Multivector:
     if np.any(np.max(np.abs(d[..., _ODD]), axis=-1) > 1e-9 * size):
         raise ValueError("key rotors must be even multivectors (a versor with odd parts "
                          "is a reflection or an inversion, not a pose)")
-    RR = G41.product(d, d * G41.reverse_signs)
-    k2 = RR[..., 0]
-    if np.any(~(k2 > 0)) or np.any(np.max(np.abs(RR[..., 1:]), axis=-1) > 1e-9 * np.abs(k2)):
-        raise ValueError("key rotors must satisfy R ~R = positive scalar")
-    d = d / np.sqrt(k2)[..., None]
+    # R = A + Y n + (nbar content); A ~A is the part of R ~R without the n part
+    dA = np.where(_NPART, 0.0, d)
+    AA = G41.product(dA, dA * G41.reverse_signs)
+    k2 = AA[..., 0]
     # R n ~R ∝ n (a similarity: T_c R_Q D) iff R has no nbar content: its
     # e_i4 and e_i5 parts pair up as t n and e1234, e1235 as I3 n
     dev = np.maximum(np.abs(d[..., _EI4] - d[..., _EI5]).max(axis=-1),
                      np.abs(d[..., _E1234] - d[..., _E1235]))
-    if np.any(dev > 1e-9 * np.maximum(1.0, np.abs(d).max(axis=-1))):
+    if np.any(dev > 1e-9 * np.maximum(np.sqrt(np.abs(k2)), size)):
         raise ValueError("key rotors must fix the point at infinity n (rigid motions and "
                          "dilations only; this one is a transversion or an inversion)")
-    Rn = Multivector(G41, d)
-    return Rn
+    dY = np.zeros_like(d)
+    dY[..., _N4] = dY[..., _N5] = 0.5 * (d[..., _N4] + d[..., _N5])
+    cross = G41.product(dY, dA * G41.reverse_signs) + G41.product(dA, dY * G41.reverse_signs)
+    a2 = np.sum(dA * dA, axis=-1)
+    y2 = np.sum(dY * dY, axis=-1)
+    if (np.any(~(k2 > 0))
+            or np.any(np.max(np.abs(AA[..., 1:]), axis=-1) > 1e-9 * a2)
+            or np.any(np.max(np.abs(cross), axis=-1) > 1e-9 * np.sqrt(a2 * y2))):
+        raise ValueError("key rotors must satisfy R ~R = positive scalar")
+    d = np.where(_NPART, dY, dA) / np.sqrt(k2)[..., None]
+    return Multivector(G41, d)
 
 
 def chain_signs(R: Multivector) -> Multivector:
@@ -239,7 +266,9 @@ def chain_signs(R: Multivector) -> Multivector:
     array([ 1.,  1., -1.])
     """
     d = R.data
-    dots = np.sum(d[1:] * d[:-1] * _SQ, axis=-1)
+    # the n parts contribute <Y n ~(Z n)>_0 = 0 exactly (n n = 0); left out, so
+    # that their |c|^2 products do not round into the sign
+    dots = np.sum(np.where(_NPART, 0.0, d[1:] * d[:-1] * _SQ), axis=-1)
     sign = np.concatenate([[1.0], np.cumprod(np.where(dots < 0, -1.0, 1.0))])
     return Multivector(G41, d * sign[:, None])
 
@@ -477,7 +506,7 @@ class Interpolant:
         h = np.diff(self.times)
         self._h = h
         if scheme in ("linear", "bezier"):
-            rel = self.keys[1:] * self.keys[:-1].reverse()
+            rel = _mul(self.keys[1:], self.keys[:-1].reverse())
             self._dB = generators(rel)                  # (K-1, 7): ell(R_{i+1} ~R_i)
         if scheme in ("quadratic", "cubic"):
             self._g = unwrap_generators(generators(self.keys))
@@ -519,8 +548,8 @@ class Interpolant:
         h = self._h[:, None]
         C0 = self.keys[:-1]
         C3 = self.keys[1:]
-        C1 = _exp7(V[:-1] * h / 3.0) * C0
-        C2 = _exp7(-V[1:] * h / 3.0) * C3
+        C1 = _mul(_exp7(V[:-1] * h / 3.0), C0)
+        C2 = _mul(_exp7(-V[1:] * h / 3.0), C3)
         return np.stack([C0.data, C1.data, C2.data, C3.data], axis=1)
 
     # -- evaluation
@@ -531,7 +560,7 @@ class Interpolant:
         t, i, lam = self._segments(t.ravel())
         if self.scheme == "linear":
             # §3.1: R_{n,lam} = exp(lam dB_n) R_n
-            R = _exp7(lam[:, None] * self._dB[i]) * self.keys[i]
+            R = _mul(_exp7(lam[:, None] * self._dB[i]), self.keys[i])
         elif self.scheme == "quadratic":
             R = _exp7(_lagrange3(self.times, self._g, t))
         elif self.scheme == "cubic":
@@ -553,7 +582,7 @@ class Interpolant:
 
 
 def _lerp_unchecked(A, B, lam):
-    return rotor_exp(rotor_log(B * A.reverse(), shortest=True) * lam) * A
+    return _mul(rotor_exp(rotor_log(_mul(B, A.reverse()), shortest=True) * lam), A)
 
 
 def _lagrange3(tk, g, t):
@@ -596,14 +625,14 @@ def interpolate(keys, t, scheme: str = "linear", times=None) -> Multivector:
 
 
 # ---------------------------------------------------------------- read-out
-_BASIS = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
-
 
 def pose_matrices(R: Multivector) -> np.ndarray:
     """The 4x4 matrices ``[[s Q, c], [0, 1]]`` of rigid(+scale) rotors.
 
-    Read off the images of the origin and of ``e1, e2, e3`` (the map is
-    affine for rotors that fix ``n``).
+    The affine map of each rotor read off its components in closed form
+    (:func:`~raycga.cga.rotors.similarity_map`): ``s Q`` to ``eps max(s, 1/s)``
+    and ``c`` to ``eps |c|``, however far the pose is from the origin (no
+    ``|c|^2`` round-off, and no difference of two images of size ``|c|``).
 
     Examples
     --------
@@ -615,15 +644,12 @@ def pose_matrices(R: Multivector) -> np.ndarray:
            [ 0.,  0.,  1.,  0.],
            [ 0.,  0.,  0.,  1.]])
     """
-    shape = R.shape
-    Rf = Multivector(G41, R.data.reshape(-1, 32))
-    x = np.broadcast_to(_BASIS[:, None, :], (4, Rf.shape[0], 3))
-    y = apply_to_points(Rf, x)                              # (4, T, 3)
-    out = np.zeros((Rf.shape[0], 4, 4))
-    out[:, :3, 3] = y[0]
-    out[:, :3, :3] = np.transpose(y[1:] - y[0], (1, 2, 0))
-    out[:, 3, 3] = 1.0
-    return out.reshape(shape + (4, 4))
+    A, b = similarity_map(R)
+    out = np.zeros(R.shape + (4, 4))
+    out[..., :3, :3] = A
+    out[..., :3, 3] = b
+    out[..., 3, 3] = 1.0
+    return out
 
 
 def pose_components(R: Multivector):

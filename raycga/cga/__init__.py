@@ -9,7 +9,7 @@ Geometric Algebra in Computer Vision and Graphics":
   ``n``, ``nbar``, ``einf``, ``eo``, Table 1 objects, the meet,
 * :mod:`~raycga.cga.rotors` - rotation, translation, dilation, inversion,
   ``rotor_exp``/``rotor_log`` (§2.1, Theorem 1, §3.4), screw parameters,
-  the 5x5 matrix of a versor,
+  the 5x5 matrix of a versor and the affine map of one that fixes infinity,
 * :mod:`~raycga.cga.conic` - the conic transform (§4, §4.1), ray-conic
   intersection and reflection (§4.2, §4.3), all in the paper's frame (mirror
   axis ``e1``); :func:`intersect_conic` in raycga's local frame (axis ``+z``),
@@ -34,7 +34,8 @@ from .conformal import (G41, e1, e2, e3, e, ebar, n, nbar, einf, eo, I, I3, N,
                         meet, point_pair_points, line_direction, plane_normal)
 from .rotors import (rotation, translation, dilation, inversion, invert, rotor_exp,
                      rotor_log, screw_parameters, Screw, versor_matrix, apply_to_points,
-                     rotor_to_quaternion, quaternion_to_rotor, rotor_from_matrix,
+                     similarity_map, similarity_product, rotor_to_quaternion,
+                     quaternion_to_rotor, rotor_from_matrix,
                      bivector, bivector_parts, sinc, sinhc)
 from .conic import (PAPER_FROM_LOCAL, paper_from_local, local_from_paper,
                     conic_matrix, outermorphism_matrix, conic_transform,
@@ -50,7 +51,8 @@ __all__ = [
     "meet", "point_pair_points", "line_direction", "plane_normal",
     "rotation", "translation", "dilation", "inversion", "invert", "rotor_exp",
     "rotor_log", "screw_parameters", "Screw", "versor_matrix", "apply_to_points",
-    "rotor_to_quaternion", "quaternion_to_rotor", "rotor_from_matrix",
+    "similarity_map", "similarity_product", "rotor_to_quaternion", "quaternion_to_rotor",
+    "rotor_from_matrix",
     "bivector", "bivector_parts", "sinc", "sinhc",
     "PAPER_FROM_LOCAL", "paper_from_local", "local_from_paper",
     "conic_matrix", "outermorphism_matrix", "conic_transform", "conic_transform_inverse",

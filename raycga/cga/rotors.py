@@ -50,14 +50,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .algebra import Multivector
+from .algebra import Algebra, Multivector
 from .conformal import G41, I3, e, n, N
 
 __all__ = [
     "rotation", "translation", "dilation", "inversion", "invert",
     "rotor_exp", "rotor_log", "screw_parameters", "Screw",
-    "versor_matrix", "apply_to_points", "rotor_to_quaternion", "quaternion_to_rotor",
-    "rotor_from_matrix", "bivector", "bivector_parts", "sinc", "sinhc",
+    "versor_matrix", "apply_to_points", "similarity_map", "similarity_product",
+    "rotor_to_quaternion", "quaternion_to_rotor", "rotor_from_matrix",
+    "bivector", "bivector_parts", "sinc", "sinhc",
 ]
 
 _ix = G41.index
@@ -527,14 +528,182 @@ def versor_matrix(V: Multivector) -> np.ndarray:
     return np.stack(cols, axis=-1)
 
 
-def apply_to_points(V: Multivector, x, scale: float = 1.0) -> np.ndarray:
-    """``down(V up(x) ~V)`` for a batch of Euclidean points, via the 5x5 matrix.
+# ---------------------------------------- similarities: V = A0 + A1 N + Y n
+#
+# A versor that fixes the point at infinity (rigid motions, dilations,
+# reflections in planes and their products) has no nbar content: written on the
+# spatial blades E of G(3) as V = X + Y4 e4 + Y5 e5 + U N (E on the left), it
+# has Y4 = Y5 = Y, i.e. V = A0 + A1 N + Y n with A0 = X, A1 = U.  Its action
+# on points is an affine map that can be read off these parts without ever
+# multiplying the n part by itself (n n = 0 exactly, but in floating point the
+# products of two n-part components, of size |c|^2 for a translation c, cancel
+# only to eps |c|^2: the round-off of the 5x5 matrix).  With P = A0 + A1 and
+# x a spatial vector (derivation in similarity_map):
+#
+#     S(V x ~V)        = <A0 x ~A0 - A1 x ~A1>_1
+#     S(V F(0) ~V)     = -2 <Y ~P>_1
+#     -(V F(x) ~V) . n = <~P P^>_0                (the same for every x)
+_G3 = Algebra(3, 0)
+_SPATIAL = ("1", "e1", "e2", "e3", "e12", "e13", "e23", "e123")
 
-    ``up``, the linear action ``M`` of the versor on R^{4,1} and ``down``
-    are folded into one map of ``(x, x^2, 1)``; when ``V`` fixes the point at
-    infinity (rigid motions, dilations: ``V n ~V`` a multiple of ``n``) the
-    ``x^2`` terms vanish and it is one ``(N, 3) @ (3, 3)`` matmul plus a
-    translation.
+
+def _times(nm: str, suffix: str) -> int:
+    return _ix("e" + suffix if nm == "1" else nm + suffix)
+
+
+_SX = np.array([_ix(nm) for nm in _SPATIAL])            # E
+_S4 = np.array([_times(nm, "4") for nm in _SPATIAL])    # E e4
+_S5 = np.array([_times(nm, "5") for nm in _SPATIAL])    # E e5
+_S45 = np.array([_times(nm, "45") for nm in _SPATIAL])  # E e4 e5 = E N
+_G3_VEC = np.eye(8)[1:4]                                # e1, e2, e3 of G(3)
+#: |Y4 - Y5| (the nbar content) up to this fraction of max |V| counts as zero
+_FIX_TOL = 1e-13
+
+
+def _similarity_split(d: np.ndarray):
+    """``(A0, A1, Y, dev)`` of component arrays ``d`` (..., 32): ``V = A0 + A1 N
+    + Y n + (nbar content)``, ``dev = max |Y4 - Y5|`` (0 iff ``V`` has no
+    ``nbar`` content)."""
+    y4, y5 = d[..., _S4], d[..., _S5]
+    return d[..., _SX], d[..., _S45], 0.5 * (y4 + y5), np.max(np.abs(y4 - y5), axis=-1)
+
+
+def _similarity_from_parts(A0, A1, Y, scale: float = 1.0):
+    """``(A, b)`` with ``x -> A x + b`` the action of ``V = A0 + A1 N + Y n``."""
+    g3 = _G3
+    rev = g3.reverse_signs
+    P = A0 + A1
+    w = np.sum(P * P * g3.involute_signs, axis=-1)          # <~P P^>_0
+    A0r, A1r = A0 * rev, A1 * rev
+    cols = []
+    for ej in _G3_VEC:
+        col = (g3.product(g3.product(A0, ej), A0r) - g3.product(g3.product(A1, ej), A1r))
+        cols.append(col[..., 1:4])
+    L = np.stack(cols, axis=-1)
+    t = g3.product(Y, P * rev)[..., 1:4] * (-2.0 * float(scale))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # + 0.0: no negative zeros (of -2 <Y ~P> where Y has no such part)
+        return L / w[..., None, None] + 0.0, t / w[..., None] + 0.0
+
+
+def similarity_map(V: Multivector, scale: float = 1.0):
+    """The affine map ``x -> A x + b`` of a versor that fixes the point at infinity.
+
+    ``down(V up(x) ~V) = A x + b`` for rigid motions, dilations, reflections in
+    planes and their products (any ``V`` with ``V n ~V`` a multiple of
+    ``n``), read off the versor's components in closed form.  Writing ``V =
+    A0 + A1 N + Y n`` with ``A0, A1, Y`` in the spatial algebra G(3) (``N =
+    e ebar``; a versor fixes ``n`` iff it has no ``nbar`` part) and ``P = A0
+    + A1``, the identities ``n n = 0``, ``n N = n = -N n``, ``n a = a^ n``,
+    ``F(0) a = a^ F(0)`` (``a`` spatial, ``^`` the grade involution) and
+    ``n F(0) = N - 1`` give::
+
+        S(V x ~V)        = <A0 x ~A0 - A1 x ~A1>_1      (x spatial)
+        S(V F(0) ~V)     = -(Y ~P + P ~Y) = -2 <Y ~P>_1
+        -(V F(x) ~V) . n = -F(0) . (~V n V) = <~P P^>_0 = w
+
+    (the ``x^2 n / 2`` part of ``F(x)`` maps to a multiple of ``n``, which has
+    no spatial part and ``n . n = 0``), so ``A = <A0 (.) ~A0 - A1 (.) ~A1>_1 /
+    w`` and ``b = -2 scale <Y ~P>_1 / w``.  Nothing multiplies the ``n`` part
+    by itself, so for ``V = T_c R_Q D`` the result has the rounding of the
+    rotor's own components: ``A = s Q`` to ``eps max(s, 1/s)`` relative
+    whatever ``c``, and ``b = c`` to ``eps max(s, 1/s) |c|`` (``cosh`` and
+    ``sinh`` of the dilation are stored apart; the 5x5 matrix,
+    :func:`versor_matrix`, has entries of size ``|c|^2`` and loses ``eps
+    |c|^2``).
+
+    Parameters
+    ----------
+    V : Multivector
+        Versors, batch shape ``(...)``.
+    scale : float
+        Length scale of eq. (5).
+
+    Returns
+    -------
+    A : ndarray (..., 3, 3)
+    b : ndarray (..., 3)
+
+    Raises
+    ------
+    ValueError
+        If some ``V`` does not fix the point at infinity (a transversion, an
+        inversion): its action is not affine.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A, b = similarity_map(translation([1e6, 0, 0]) * rotation([0, 0, 1.0], np.pi / 2)
+    ...                       * dilation(-np.log(2.0)))
+    >>> np.round(A, 12) + 0.0, b
+    (array([[ 0., -2.,  0.],
+           [ 2.,  0.,  0.],
+           [ 0.,  0.,  2.]]), array([1000000.,       0.,       0.]))
+    """
+    d = V.data
+    A0, A1, Y, dev = _similarity_split(d)
+    if np.any(dev > _FIX_TOL * np.max(np.abs(d), axis=-1)):
+        raise ValueError("similarity_map: the versor does not fix the point at infinity "
+                         "(it has an nbar part: a transversion or an inversion), its action "
+                         "is not affine")
+    return _similarity_from_parts(A0, A1, Y, scale)
+
+
+_NPART = np.zeros(32, dtype=bool)
+_NPART[_S4] = _NPART[_S5] = True
+
+
+def similarity_product(U: Multivector, V: Multivector) -> Multivector:
+    """The geometric product ``U V`` of versors that fix the point at infinity,
+    without the round-off of their translation parts multiplied together.
+
+    With ``U = U0 + Y n`` and ``V = V0 + Z n`` (``U0, V0`` without ``n`` part,
+    :func:`similarity_map`), ``(Y n)(Z n) = Y Z^ n n = 0``, so ``U V = U0 V0 +
+    U0 (Z n) + (Y n) V0`` exactly.  The plain product forms the ``|c_U| |c_V|``
+    products of the two translation parts and lets them cancel, to ``eps |c_U|
+    |c_V|``: the rotation part of ``T_c2 R2 ~(T_c1 R1)`` (the relative motion of
+    two poses far from the origin) then carries an error ``eps |c|^2``.  Here
+    every part has the rounding of what it is made of.  Versors with an
+    ``nbar`` part (inversions, transversions) get the plain product.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> R1 = translation([1e7, 0, 0]) * rotation([0, 0, 1.0], 0.3)
+    >>> R2 = translation([1e7, 1.0, 0]) * rotation([0, 0, 1.0], 0.5)
+    >>> A, b = similarity_map(similarity_product(R2, R1.reverse()))
+    >>> bool(abs(A[0, 0] - np.cos(0.2)) < 1e-15)
+    True
+    """
+    a, b = U.data, V.data
+    da, db = _similarity_split(a)[3], _similarity_split(b)[3]
+    if (np.any(da > _FIX_TOL * np.max(np.abs(a), axis=-1))
+            or np.any(db > _FIX_TOL * np.max(np.abs(b), axis=-1))):
+        return U * V
+
+    def split(d):
+        dn = np.zeros_like(d)
+        dn[..., _S4] = dn[..., _S5] = 0.5 * (d[..., _S4] + d[..., _S5])
+        return np.where(_NPART, 0.0, d), dn
+
+    a0, an = split(a)
+    b0, bn = split(b)
+    g = G41.product
+    return Multivector(G41, g(a0, b0) + g(a0, bn) + g(an, b0))
+
+
+def apply_to_points(V: Multivector, x, scale: float = 1.0) -> np.ndarray:
+    """``down(V up(x) ~V)`` for a batch of Euclidean points.
+
+    A versor that fixes the point at infinity (rigid motions, dilations,
+    reflections in planes: ``V n ~V`` a multiple of ``n``) acts as the affine
+    map of :func:`similarity_map`, evaluated from the versor's components;
+    a single such ``V`` is one ``(3, 3) @ (3, N)`` matmul plus a translation,
+    a batch of them one per point, with the same accuracy (about ``eps (|x|
+    max(s, 1/s) s + |c|)`` for ``V = T_c R_Q D`` of scale ``s``, whatever
+    ``|c|``).  Any other versor (inversions, transversions) goes through the
+    5x5 matrix of :func:`versor_matrix`, with ``up``, the matrix and ``down``
+    folded into one map of ``(x, x^2, 1)``.
 
     Parameters
     ----------
@@ -554,6 +723,29 @@ def apply_to_points(V: Multivector, x, scale: float = 1.0) -> np.ndarray:
            [ 0., -2.,  1.]])
     """
     x = np.asarray(x, dtype=float)
+    d = V.data
+    A0, A1, Yn, dev = _similarity_split(d)
+    fixes = dev <= _FIX_TOL * np.max(np.abs(d), axis=-1)
+    if d.ndim == 1:
+        if fixes:
+            A, b = _similarity_from_parts(A0, A1, Yn, scale)
+            # As (3, 3) @ (3, N): OpenBLAS runs an (N, 3) @ (3, 3) product (inner
+            # dimension 3) up to 30x slower, and erratically so on a busy machine.
+            Y = A @ x.reshape(-1, 3).T
+            Y += b[:, None]
+            return Y.T.reshape(x.shape)
+        return _apply_general(V, x, scale)
+    if not np.any(fixes):
+        return _apply_general(V, x, scale)
+    A, b = _similarity_from_parts(A0, A1, Yn, scale)
+    out = np.einsum("...ij,...j->...i", A, x) + b
+    if not np.all(fixes):
+        out = np.where(fixes[..., None], out, _apply_general(V, x, scale))
+    return out
+
+
+def _apply_general(V: Multivector, x: np.ndarray, scale: float) -> np.ndarray:
+    """``down(V up(x) ~V)`` through the 5x5 matrix (any versor)."""
     M = versor_matrix(V)
     # up(x) = x/scale + (x^2/(2 scale^2)) n - nbar/2, so M up(x) = A x + b x^2 + c
     A = M[..., :, :3] / scale
@@ -564,18 +756,6 @@ def apply_to_points(V: Multivector, x, scale: float = 1.0) -> np.ndarray:
     bb = np.concatenate([b[..., :3], b[..., 4:5] - b[..., 3:4]], axis=-1)
     cc = np.concatenate([c[..., :3], c[..., 4:5] - c[..., 3:4]], axis=-1)
     if M.ndim == 2:
-        # V n ~V = k n (rigid motions, dilations): n's column is k n, so the
-        # x^2 coefficients b vanish and -Y.n = k: the map is affine.  (With
-        # rounding, |b| ~ 1e-17; exactly zero is the exact answer.)
-        Mn = M[:, 3] + M[:, 4]
-        k = 0.5 * (Mn[3] + Mn[4])
-        if np.all(np.abs(Mn - k * np.array([0, 0, 0, 1.0, 1.0])) <= 1e-13 * np.abs(M).max()):
-            w = cc[3]                               # = 1/k for a normalised versor
-            # As (3, 3) @ (3, N): OpenBLAS runs an (N, 3) @ (3, 3) product (inner
-            # dimension 3) up to 30x slower, and erratically so on a busy machine.
-            Y = (rows[:3] * (scale / w)) @ x.reshape(-1, 3).T
-            Y += (cc[:3] * (scale / w))[:, None]
-            return Y.T.reshape(x.shape)
         Y = (rows @ x.reshape(-1, 3).T).T.reshape(x.shape[:-1] + (4,))   # see above
         Y += np.einsum("...i,...i->...", x, x)[..., None] * bb
         Y += cc

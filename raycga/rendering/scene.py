@@ -7,9 +7,14 @@ itself, not from a second copy kept by hand:
   cylinder's ``to_world`` as ``T(p0) * frame * S(radius, radius, |p1 - p0|)``
   about the local unit cylinder z in [0, 1], so its end points and radius are
   ``to_world`` applied to (0, 0, 0), (0, 0, 1) and (1, 0, 0);
-- the rig is either a ``catadioptric`` sensor (camera and mirror in one) or an
-  ``orthographic`` sensor looking along the axis of a ``paraboloid`` shape; the
-  pixel map of the orthographic camera is read off the sensor's own rays.
+- the rig is either a ``catadioptric`` sensor (camera and mirror in one), an
+  ``orthographic`` sensor looking along the axis of a ``paraboloid`` shape, or a
+  ``perspective`` one at the second focus of a ``hyperboloid`` or ``spheroid``
+  shape.  The pixel map of the orthographic camera is built from the sensor's
+  ``to_world`` and Mitsuba's orthographic conventions (its rays are float32, and
+  a map read off them is a similarity only to float32 rounding), made the
+  nearest exact similarity in the mirror's frame; the pinhole of the
+  perspective one is read off its rays.
   Every central rig gives a :class:`~raycga.cameras.UnifiedCamera` (the
   para-catadioptric rig its ``xi = 1`` member; see
   :func:`raycga.cameras.camera_from_sensor_params`); rigs without a single
@@ -54,10 +59,6 @@ def lines(scene) -> list[Line]:
         radius = float(np.linalg.norm(M[:3, 0]))
         out.append(Line(shape.id() or f"cylinder_{i}", p0, p1, radius))
     return out
-
-
-def _param(params, key, default=None):
-    return float(params[key]) if key in params.keys() else default
 
 
 #: class names of raycga's conic mirror shapes and their plugin names
@@ -204,26 +205,75 @@ def camera(scene, sensor_index: int = 0) -> UnifiedCamera:
                                   "non-central, no unified camera model")
         raise SceneError("an orthographic sensor but no 'paraboloid' mirror in the scene")
     mirror, mparams = found
-    local_from_world = np.linalg.inv(as_matrix4(mparams["to_world"]))
-
-    # The orthographic camera's pixel map, read off its own rays (film corners).
-    local, dirs = _local_sensor_rays(sensor, local_from_world, [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)])
-    dl = dirs[0] / np.linalg.norm(dirs[0])
+    to_world = clean_similarity(as_matrix4(mparams["to_world"]))
+    local_from_world = np.linalg.inv(to_world)
+    C, dl = _orthographic_plane_map(params, local_from_world, W, H)
     if dl[2] < 1.0 - 1e-5:
         raise SceneError("the orthographic camera does not look along the mirror's axis "
                          f"(its direction in the mirror frame is {np.round(dl, 6).tolist()}, "
                          "not +z)")
-    L00, L10, L01 = (v[:2] for v in local)
-    # local(px, py) = L00 + (px/W) (L10 - L00) + (py/H) (L01 - L00); invert it.
-    B = np.column_stack([(L10 - L00) / W, (L01 - L00) / H])
-    Binv = np.linalg.inv(B)
-    A = np.column_stack([Binv, -Binv @ L00])
+    Csim, dev = _nearest_similarity(C[:, :2])
+    if dev > _SIMILARITY_RTOL:
+        raise SceneError("the orthographic camera and the paraboloid: its pixels are not "
+                         "square in the mirror's frame (the pixel map deviates from a "
+                         f"similarity by {dev:.3g} relative, more than float32 rounding): "
+                         "not a para-catadioptric camera")
+    # local (x, y) = Csim (px, py) + C[:, 2]; invert it
+    Binv = np.linalg.inv(Csim)
+    A = np.column_stack([Binv, -Binv @ C[:, 2]])
     try:
         return UnifiedCamera.para_from_plane_map(
-            _param(mparams, "semi_latus_rectum"), A, (W, H), _param(mparams, "theta_min"),
-            _param(mparams, "theta_max"), local_from_world)
+            f32_decimal(mparams["semi_latus_rectum"]), A, (W, H),
+            f32_decimal(mparams["theta_min"]), f32_decimal(mparams["theta_max"]),
+            local_from_world)
     except ValueError as e:
         raise SceneError(f"the orthographic camera and the paraboloid: {e}") from e
+
+
+#: float32 rounding of Mitsuba's transforms: the largest relative deviation of a
+#: read-back similarity from an exact one that is still taken as rounding
+_SIMILARITY_RTOL = 1e-5
+
+
+def _orthographic_plane_map(params, local_from_world, W, H):
+    """The pixel map of Mitsuba's ``orthographic`` sensor in the mirror frame,
+    from its ``to_world`` and the film size (not from its float32 rays).
+
+    Mitsuba's orthographic camera (``src/sensors/orthographic.cpp``, the
+    ``orthographic_projection`` of ``ProjectiveCamera``) puts the film position
+    ``(sx, sy) = (px / W, py / H)`` at the camera-space point ``(1 - 2 sx, (1 -
+    2 sy) H / W, near_clip)`` and traces it along camera ``+z``, all through
+    ``to_world``.  So the local ``(x, y)`` of pixel ``(px, py)`` is ``C (px, py,
+    1)``, ``C`` the 2x3 affine map returned, with the ray direction ``dl``
+    (local, unit).  ``to_world`` is read back as float32 and its entries taken
+    as the shortest decimals that round to them (scene files give decimals).
+    The ray origin's depth along the direction does not enter (the direction
+    is the axis up to float32 rounding, checked by the caller).
+    """
+    S = as_matrix4(params["to_world"])
+    S = np.array([[f32_decimal(v) for v in row] for row in S])
+    L = local_from_world @ S                      # local from camera space
+    # camera (x, y, 0, 1) = J (px, py, 1)
+    J = np.array([[-2.0 / W, 0.0, 1.0], [0.0, -2.0 / W, H / W], [0.0, 0.0, 0.0],
+                  [0.0, 0.0, 1.0]])
+    C = L[:2] @ J
+    d = L[:3, 2]
+    return C, d / np.linalg.norm(d)
+
+
+def _nearest_similarity(B):
+    """The 2x2 similarity (``s Q``, ``Q`` a rotation or a reflection, the one of
+    ``B``'s orientation) nearest to ``B`` in the Frobenius norm, and the relative
+    deviation ``|B - s Q| / |s Q|``."""
+    B = np.asarray(B, dtype=np.float64)
+    if np.linalg.det(B) >= 0:        # [[a, -b], [b, a]]
+        a, b = 0.5 * (B[0, 0] + B[1, 1]), 0.5 * (B[1, 0] - B[0, 1])
+        S = np.array([[a, -b], [b, a]])
+    else:                            # [[a, b], [b, -a]]
+        a, b = 0.5 * (B[0, 0] - B[1, 1]), 0.5 * (B[0, 1] + B[1, 0])
+        S = np.array([[a, b], [b, -a]])
+    nS = np.linalg.norm(S)
+    return S, (float(np.linalg.norm(B - S) / nS) if nS > 0 else float("inf"))
 
 
 def rig(scene, sensor_index: int = 0) -> UnifiedCamera | TracedRig:
