@@ -31,7 +31,9 @@ $(DEPS): pyproject.toml .ci/requirements.py
 $(BUILT): $(DEPS) $(SOURCES)
 	$(BIN)/python -m pip install -q --no-build-isolation --no-deps --force-reinstall .
 	mkdir -p raycga/plugins
-	cp $(VENV)/lib/python*/site-packages/raycga/plugins/*.so raycga/plugins/
+	# copy, then rename into place: a running process keeps the old file intact
+	for f in $(VENV)/lib/python*/site-packages/raycga/plugins/*.so; do \
+	  n=$$(basename $$f); cp $$f raycga/plugins/.$$n.tmp && mv -f raycga/plugins/.$$n.tmp raycga/plugins/$$n; done
 	touch $@
 
 install: $(BUILT)

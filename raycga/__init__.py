@@ -25,6 +25,7 @@ import importlib.abc
 import importlib.util
 import os
 import sys
+import warnings
 from pathlib import Path
 
 from . import _llvm
@@ -39,6 +40,25 @@ _llvm.configure()
 llvm_status = _llvm.status
 
 
+def _check_llvm_order() -> None:
+    """Dr.Jit imported before raycga with a libLLVM it cannot use: refuse
+    when a Mitsuba LLVM variant is already set (its first kernel would abort
+    the process), else warn (the LLVM variants are refused by
+    :func:`raycga.rendering.render.set_variant`)."""
+    st = llvm_status()
+    if st.path is not None or "drjit" not in sys.modules:
+        return
+    mi = sys.modules.get("mitsuba")
+    variant = getattr(mi, "variant", lambda: None)() if mi is not None else None
+    if variant and str(variant).startswith("llvm_"):
+        raise ImportError(f"raycga: Mitsuba variant '{variant}' is set, but {st.reason}")
+    warnings.warn(f"raycga: the LLVM variants are unusable in this process: {st.reason}",
+                  RuntimeWarning, stacklevel=3)
+
+
+_check_llvm_order()
+
+
 def plugin_dir() -> Path:
     """The folder that holds raycga's ``plugins/<name>.so``: pass it to the
     ``mitsuba`` command-line program as ``mitsuba -a DIR``.
@@ -50,6 +70,11 @@ def plugin_dir() -> Path:
     env = os.environ.get("RAYCGA_PLUGIN_DIR")
     base = Path(env) if env else Path(__file__).resolve().parent
     missing = [n for n in PLUGINS if not (base / "plugins" / f"{n}.so").is_file()]
+    if missing and env:
+        raise FileNotFoundError(
+            f"raycga: RAYCGA_PLUGIN_DIR='{env}' does not hold raycga's compiled plugins "
+            f"({', '.join(missing)} missing from {base / 'plugins'}); point it at a folder "
+            "that holds plugins/<name>.so, or unset it")
     if missing:
         raise FileNotFoundError(
             f"raycga: compiled plugins {missing} not found in {base / 'plugins'}; "
@@ -65,7 +90,9 @@ def _register(mi) -> None:
     """Prepend the plugin folder to Mitsuba's file resolver (once)."""
     try:
         d = plugin_dir()
-    except FileNotFoundError:
+    except FileNotFoundError as e:
+        if os.environ.get("RAYCGA_PLUGIN_DIR"):     # the user's setting is wrong: say so
+            warnings.warn(str(e), RuntimeWarning, stacklevel=2)
         return  # a source checkout without built plugins: the math layers still work
     fr = mi.file_resolver()
     if str(d) not in [str(fr[i]) for i in range(len(fr))]:

@@ -9,8 +9,11 @@ Order of preference:
    raycga on x86-64 Linux); its libc++, libc++abi and libunwind are loaded
    first (``RTLD_LOCAL``: see :func:`configure`), so that libLLVM finds them.
 
-Nothing here imports drjit; it only has to run before the LLVM backend is
-first used, which :mod:`raycga` ensures by running it on import.
+Nothing here imports drjit; it only has to run before Dr.Jit is imported
+(``import drjit`` loads libLLVM at once), which :mod:`raycga` ensures by
+running it on import.  If Dr.Jit was imported first, :func:`configure` reports
+the libLLVM it has loaded, and why it is unusable if it is older than 16
+(:func:`loaded_llvm`).
 """
 from __future__ import annotations
 
@@ -78,10 +81,47 @@ def _karellen() -> tuple[str, list[str]] | None:
     return None
 
 
+def loaded_llvm() -> tuple[str | None, tuple[int, ...]]:
+    """The libLLVM an already imported Dr.Jit has loaded: its path (from
+    ``/proc/self/maps``, ``None`` if not found) and version (``()`` if
+    Dr.Jit has none)."""
+    path = None
+    try:
+        with open("/proc/self/maps") as fh:
+            for line in fh:
+                name = line.split()[-1] if line.strip() else ""
+                if "libLLVM" in os.path.basename(name):
+                    path = name
+                    break
+    except OSError:
+        pass
+    try:
+        version = tuple(int(v) for v in sys.modules["drjit"].detail.llvm_version())
+    except Exception:                 # no LLVM backend at all
+        version = ()
+    return path, version
+
+
+def _already_loaded() -> LLVMStatus:
+    """The status when Dr.Jit was imported before raycga."""
+    path, version = loaded_llvm()
+    if version and version[0] >= MIN_VERSION:
+        return LLVMStatus(path or "(loaded by Dr.Jit)", "loaded before raycga")
+    what = (f"libLLVM {'.'.join(map(str, version))} ({path})" if version else "no libLLVM")
+    return LLVMStatus(None, None,
+                      f"Dr.Jit was imported before raycga and has loaded {what}; its LLVM "
+                      f"backend needs libLLVM >= {MIN_VERSION} (older ones abort the process "
+                      f"on the first kernel): import raycga before mitsuba and drjit, or set "
+                      f"{ENV} to a libLLVM >= {MIN_VERSION} before Python starts")
+
+
 def configure() -> LLVMStatus:
     """Point Dr.Jit at a usable libLLVM (idempotent); returns the choice."""
     global _status
     if _status is not None:
+        return _status
+    if "drjit" in sys.modules:       # too late to choose: say what Dr.Jit has
+        _status = _already_loaded()
         return _status
     user = os.environ.get(ENV)
     if user:

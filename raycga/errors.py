@@ -14,7 +14,13 @@ exception              exit    meaning
 :class:`SceneError`    2       a :class:`UsageError`: the scene is not a rig
                                raycga can model
 :class:`RenderError`   2       Mitsuba could not load or render the scene
+:class:`OutputError`   2       a :class:`UsageError`: an output path that
+                               cannot be written (checked before the work)
 ``OSError``            2       the file system refused (a path, a permission)
+:class:`Interrupted`   130     SIGINT (Ctrl-C), :data:`EXIT_SIGINT`; the
+                       143     SIGTERM, :data:`EXIT_SIGTERM`: temporary files
+                               are removed and nothing is left at the
+                               output paths
 anything else          3       an internal error (a bug in raycga): the CLI
                                prints the traceback (:data:`EXIT_INTERNAL`)
 =====================  ======  ==============================================
@@ -25,13 +31,18 @@ while handling another keeps it as its cause (``raise ... from err``).
 """
 from __future__ import annotations
 
-__all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERNAL",
-           "RaycgaError", "UsageError", "SceneError", "NonCentralError", "RenderError"]
+import signal
+
+__all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_SIGINT",
+           "EXIT_SIGTERM", "RaycgaError", "UsageError", "SceneError", "NonCentralError",
+           "OutputError", "RenderError", "Interrupted"]
 
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERNAL = 3
+EXIT_SIGINT = 128 + signal.SIGINT     # 130, the shells' convention
+EXIT_SIGTERM = 128 + signal.SIGTERM   # 143
 
 
 class RaycgaError(Exception):
@@ -55,3 +66,27 @@ class NonCentralError(SceneError):
 
 class RenderError(RaycgaError, RuntimeError):
     """Mitsuba could not load or render a scene (the message says why)."""
+
+
+class OutputError(UsageError):
+    """An output path that cannot be written (a folder that is a file or is not
+    writable, an output that is a folder, a file format the command does not
+    write); raised before any work is done."""
+
+
+class Interrupted(BaseException):
+    """The process got SIGINT or SIGTERM (raised by the handlers of
+    :func:`raycga.atomic.signals_as_interrupts`).
+
+    A ``BaseException``, as ``KeyboardInterrupt``, so that ``except Exception``
+    does not swallow it; every ``finally`` and clean-up runs as it unwinds.
+    ``exit_status`` is ``128 + signum`` (130 for SIGINT, 143 for SIGTERM).
+    """
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = int(signum)
+        self.exit_status = 128 + self.signum
+
+    def __str__(self) -> str:
+        return f"interrupted ({signal.Signals(self.signum).name})"

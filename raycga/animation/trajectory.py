@@ -70,6 +70,7 @@ from pathlib import Path
 import mitsuba as mi
 import numpy as np
 
+from ..atomic import check_output_dir, locked, signals_deferred
 from ..errors import SceneError, UsageError
 from ..rendering import outputs, render as R
 from .motion import (SCHEMES, Interpolant, key_rotors, pose_components, pose_matrices,
@@ -369,23 +370,25 @@ def render_trajectory(scene_path, out, keys=None, times=None, scheme=None, frame
     model = camera_model(sensor)
     sp = mi.traverse(sensor)
     s_rig = model["rig_scale"]
-    out = Path(out)
+    out = check_output_dir(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
         names = []
-        for k, Mk in enumerate(M):
-            to_world = Mk @ np.diag([s_rig, s_rig, s_rig, 1.0])
-            _set_to_world(sp, to_world)
-            img = R.render(scene, spp=spp, seed=seed + k, progress=False)
-            name = f"frame_{k:04d}"
-            outputs.write_render(scene, img, tmp / f"{name}.exr")   # with this frame's cv2.omnidir model
-            names.append(name)
+        try:
+            for k, Mk in enumerate(M):
+                to_world = Mk @ np.diag([s_rig, s_rig, s_rig, 1.0])
+                _set_to_world(sp, to_world)
+                img = R.render_image(scene, spp=spp, seed=seed + k, progress=False)
+                name = f"frame_{k:04d}"
+                outputs.write_render(scene, img, tmp / f"{name}.exr")   # with this frame's cv2.omnidir model
+                names.append(name)
+                if progress:
+                    sys.stderr.write(f"\r  animate: frame {k + 1}/{len(M)} (t = {ft[k]:.4g})")
+                    sys.stderr.flush()
+        finally:
             if progress:
-                sys.stderr.write(f"\r  animate: frame {k + 1}/{len(M)} (t = {ft[k]:.4g})")
-                sys.stderr.flush()
-        if progress:
-            sys.stderr.write("\n")
+                sys.stderr.write("\n")
         (tmp / "groundtruth.txt").write_text(
             f"# raycga animate: {Path(scene_path).name}, scheme {scheme}, {len(M)} frames\n"
             "# world-from-camera (camera = mirror frame), see camera.json\n"
@@ -401,14 +404,16 @@ def render_trajectory(scene_path, out, keys=None, times=None, scheme=None, frame
             "spp": spp, "variant": variant,
         })
         (tmp / "camera.json").write_text(json.dumps(model, indent=2) + "\n")
-        # move the complete sequence into place; drop frames of a longer earlier one
+        # move the complete sequence into place (signals held back, the folder
+        # locked against another writer); drop frames of a longer earlier one
         out.mkdir(parents=True, exist_ok=True)
-        for f in out.iterdir():
-            m = _FRAME_RE.match(f.name)
-            if m and int(m.group(1)) >= len(M):
-                f.unlink()
-        for f in sorted(tmp.iterdir()):
-            os.replace(f, out / f.name)
+        with signals_deferred(), locked(out):
+            for f in out.iterdir():
+                m = _FRAME_RE.match(f.name)
+                if m and int(m.group(1)) >= len(M):
+                    f.unlink()
+            for f in sorted(tmp.iterdir()):
+                os.replace(f, out / f.name)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return model

@@ -9,10 +9,13 @@
     raycga plugin-dir
 
 Every command exits 0 on success, 1 when a validation fails, 2 on bad input
-(missing file, malformed scene, out-of-range parameter) with one line that
-names the problem, and 3 on an internal error (a bug: the traceback is
-printed); see :mod:`raycga.errors`.  No command leaves a partial output file
-behind.
+(missing file, malformed scene, out-of-range parameter, an output path that
+cannot be written: checked before the work) with one line that names the
+problem, 130 / 143 when interrupted by SIGINT / SIGTERM (one line,
+"interrupted"), and 3 on an internal error (a bug: the traceback is printed);
+see :mod:`raycga.errors`.  No command leaves a partial output file behind, nor
+part of a set of outputs (a render's EXR, PNG and camera model land together
+or not at all), nor its temporary files when interrupted.
 """
 from __future__ import annotations
 
@@ -25,10 +28,12 @@ from pathlib import Path
 from .. import plugin_dir
 from ..animation.motion import SCHEMES
 from ..animation.trajectory import render_trajectory
-from ..atomic import write_text
-from ..errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, EXIT_OK, RaycgaError, UsageError
+from ..atomic import OutputSet, check_output_dir, check_output_file, signals_as_interrupts
+from ..errors import (EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, EXIT_OK, EXIT_SIGINT,
+                      Interrupted, RaycgaError, SceneError, UsageError)
 from ..rendering import outputs
 from ..rendering import render as R
+from ..rendering import scene as S
 from ..rendering.groundtruth import write_groundtruth
 from ..rendering.render import DEFAULT_VARIANT, parse_resolution
 from ..validation.run import validate_scene
@@ -162,35 +167,53 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _exr_output_and_scene(args):
-    """The command's ``--output`` (an .exr) and its scene, loaded in ``--variant``."""
-    out = Path(args.output)
-    if out.suffix.lower() != ".exr":
-        raise UsageError(f"output must be an .exr file (got '{out}')")
+def _check_render_outputs(path, what="output"):
+    """The files of a render at ``path`` (an .exr): checked before the work."""
+    out = check_output_file(path, what, suffixes=[".exr"])
+    for suffix in outputs.OUTPUT_SUFFIXES[1:]:
+        check_output_file(out.with_name(out.stem + suffix), what)
+    return out
+
+
+def _scene(args):
+    """The command's scene, loaded in ``--variant``."""
     R.set_variant(args.variant)
-    return out, R.load_scene(args.scene, args.resolution, **_scene_params(args.params))
+    return R.load_scene(args.scene, args.resolution, **_scene_params(args.params))
 
 
 def cmd_render(args) -> int:
-    out, scene = _exr_output_and_scene(args)
-    img = R.render(scene, spp=args.spp, progress=not args.quiet)
-    paths = outputs.write_render(scene, img, out)
-    print(f"wrote {out} and {out.with_suffix('.png')} ({img.shape[1]}x{img.shape[0]})")
+    out = _check_render_outputs(args.output)
+    scene = _scene(args)
+    try:
+        cam = S.rig(scene)            # before the render: a rig that cannot be modelled fails now
+    except SceneError:
+        cam = False                   # not a catadioptric rig: no camera model
+    img = R.render_image(scene, spp=args.spp, progress=not args.quiet)
+    paths = outputs.write_render(scene, img, out, camera=cam)
+    print(f"wrote {out} and {out.with_suffix('.png')} ({img.pixels.shape[1]}x"
+          f"{img.pixels.shape[0]}, {img.spp} spp)")
     if len(paths) > 2:
         print(f"wrote {paths[2]} (the rig's unified camera model, cv2.omnidir convention)")
     return EXIT_OK
 
 
 def cmd_validate(args) -> int:
+    if args.save:
+        _check_render_outputs(args.save, "--save")
+    if args.json:
+        check_output_file(args.json, "--json")
     tol = dict(centre_px=args.tol_centre, radius_px=args.tol_radius, mean_signed_px=args.tol_mean,
                shape_px=args.tol_shape)
-    run = validate_scene(args.scene, exr=args.exr, spp=args.spp, resolution=args.resolution,
-                         variant=args.variant, params=_scene_params(args.params),
-                         tolerances=tol, max_radius=args.max_radius, save=args.save,
-                         progress=not args.quiet, max_se_fraction=args.max_se_fraction)
+    with OutputSet() as files:        # --save and --json land together, at the end
+        run = validate_scene(args.scene, exr=args.exr, spp=args.spp, resolution=args.resolution,
+                             variant=args.variant, params=_scene_params(args.params),
+                             tolerances=tol, max_radius=args.max_radius, save=args.save,
+                             progress=not args.quiet, max_se_fraction=args.max_se_fraction,
+                             out=files)
+        if args.json:
+            text = json.dumps(run.to_dict(scene=str(args.scene)), indent=2)
+            files.add(args.json, lambda tmp: Path(tmp).write_text(text))
     print(run.table(title=str(args.scene)))
-    if args.json:
-        write_text(args.json, json.dumps(run.to_dict(scene=str(args.scene)), indent=2))
     if not run.passed:
         print("validation FAILED" if any(r.status == "fail" for r in run.results)
               else "validation FAILED: no line could be judged", file=sys.stderr)
@@ -206,11 +229,13 @@ def cmd_plugin_dir(args) -> int:
 
 
 def cmd_demo(args) -> int:
+    check_output_dir(args.out)
     return run_demo(out=Path(args.out), scenes=args.scenes, spp=args.spp,
                     resolution=args.resolution, variant=args.variant)
 
 
 def cmd_animate(args) -> int:
+    check_output_dir(args.out)
     model = render_trajectory(args.scene, args.out, keys=args.keys, scheme=args.scheme,
                               frames=args.frames, spp=args.spp, resolution=args.resolution,
                               variant=args.variant, params=_scene_params(args.params),
@@ -221,14 +246,15 @@ def cmd_animate(args) -> int:
 
 
 def cmd_groundtruth(args) -> int:
-    out, scene = _exr_output_and_scene(args)
-    gt = write_groundtruth(scene, out)
+    out = check_output_file(args.output, "output", suffixes=[".exr"])
+    gt = write_groundtruth(_scene(args), out)
     print(f"wrote {out}: {gt['mask'].shape[1]}x{gt['mask'].shape[0]}, "
           f"{int(gt['mask'].sum())} mirror pixels")
     return EXIT_OK
 
 
 def cmd_deform(args) -> int:
+    check_output_dir(args.out)
     paths = render_demo(out=Path(args.out), spp=args.spp, resolution=args.resolution,
                         variant=args.variant, progress=not args.quiet)
     print("wrote " + ", ".join(str(p) for p in paths))
@@ -244,7 +270,11 @@ def main(argv=None) -> int:
     """Run one command; returns its exit status (:mod:`raycga.errors`)."""
     args = build_parser().parse_args(argv)
     try:
-        return COMMANDS[args.command](args)
+        with signals_as_interrupts():
+            return COMMANDS[args.command](args)
+    except (Interrupted, KeyboardInterrupt) as e:
+        print(f"raycga {args.command}: interrupted", file=sys.stderr)
+        return getattr(e, "exit_status", EXIT_SIGINT)
     except RaycgaError as e:
         print(f"raycga {args.command}: error: {e}", file=sys.stderr)
         return e.exit_status

@@ -14,7 +14,8 @@ import numpy as np
 
 from ..animation.deform import (RotorDeformer, cube_mesh, demo_key_rotors, torus_knot_mesh,
                                 trilinear_weights, vertex_normals)
-from ..rendering.outputs import write_png
+from ..atomic import OutputSet
+from ..rendering.outputs import png_bitmap
 from ..rendering.render import render, set_variant
 
 __all__ = ["render_mesh", "render_demo"]
@@ -75,19 +76,22 @@ def render_demo(out="renders", spp: int = 32, resolution=(480, 400), variant="ll
     set_variant(variant)
     keys = demo_key_rotors()
     paths = []
-    for name, (V, F), colour in (("cube", cube_mesh(24), (0.8, 0.45, 0.2)),
-                                 ("knot", torus_knot_mesh(), (0.25, 0.5, 0.8))):
-        W = trilinear_weights(V, [-1.0] * 3, [1.0] * 3)
-        d = RotorDeformer(V, W)
-        panels = []
-        for lam in lams:
-            Vd = d(keys, lam)
-            panels.append(render_mesh(Vd, F, resolution, spp, colour))
-            if progress:
-                print(f"  deform {name}: lam = {lam:g} ({len(V)} vertices, {len(F)} faces)")
-        d.close()
-        img = np.concatenate(panels, axis=1)
-        path = Path(out) / f"deform_{name}.png"
-        write_png(img, path)
-        paths.append(path)
+    with OutputSet() as files:          # both pictures or neither
+        for name, (V, F), colour in (("cube", cube_mesh(24), (0.8, 0.45, 0.2)),
+                                     ("knot", torus_knot_mesh(), (0.25, 0.5, 0.8))):
+            W = trilinear_weights(V, [-1.0] * 3, [1.0] * 3)
+            d = RotorDeformer(V, W)
+            panels = []
+            try:
+                for lam in lams:
+                    Vd = d(keys, lam)
+                    panels.append(render_mesh(Vd, F, resolution, spp, colour))
+                    if progress:
+                        print(f"  deform {name}: lam = {lam:g} ({len(V)} vertices, "
+                              f"{len(F)} faces)")
+            finally:
+                d.close()
+            png = png_bitmap(np.concatenate(panels, axis=1))
+            path = files.add(Path(out) / f"deform_{name}.png", lambda tmp: png.write(tmp))
+            paths.append(path)
     return paths

@@ -41,7 +41,7 @@ import json
 import time
 from pathlib import Path
 
-from ..atomic import write_text
+from ..atomic import OutputSet, write_text
 from ..errors import EXIT_FAILED, EXIT_OK, UsageError
 from ..validation.run import validate_scene
 
@@ -83,14 +83,17 @@ def run_demo(out: Path, scenes=None, spp: int = 256, resolution=(1024, 1024),
         t0 = time.time()
         exr = out / f"{name}.exr"
         print(f"\n== {name}: {fname} {params} at {resolution[0]}x{resolution[1]}, {spp} spp, {variant}")
-        run = validate_scene(scenes / fname, spp=spp, resolution=resolution, variant=variant,
-                             params=params, tolerances=tol, save=exr, **opts)
+        with OutputSet() as files:      # the run's images, camera model and table land together
+            run = validate_scene(scenes / fname, spp=spp, resolution=resolution,
+                                 variant=variant, params=params, tolerances=tol, save=exr,
+                                 out=files, **opts)
+            d = run.to_dict(run=name, scene=str(scenes / fname), params=params, spp=spp,
+                            resolution=list(resolution), variant=variant, options=opts,
+                            seconds=round(time.time() - t0, 2))
+            text = json.dumps(d, indent=2)
+            files.add(out / f"{name}.json", lambda tmp: Path(tmp).write_text(text))
         print(run.table(title=name))
         ok &= run.passed
-        d = run.to_dict(run=name, scene=str(scenes / fname), params=params, spp=spp,
-                        resolution=list(resolution), variant=variant, options=opts,
-                        seconds=round(time.time() - t0, 2))
-        write_text(out / f"{name}.json", json.dumps(d, indent=2))
         summary.append(d)
     write_text(out / "summary.json", json.dumps(summary, indent=2))
     print(f"\ndemo: {'all lines within tolerance' if ok else 'SOME LINES FAILED'}; "

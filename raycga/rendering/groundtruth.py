@@ -45,6 +45,7 @@ import numpy as np
 from ..atomic import atomic_write
 from ..errors import SceneError, UsageError
 from ..geometry.frames import as_matrix4
+from ..resources import check_memory
 from .scene import scene_sensor
 
 __all__ = ["CHANNELS", "groundtruth", "write_groundtruth", "read_groundtruth"]
@@ -53,6 +54,10 @@ __all__ = ["CHANNELS", "groundtruth", "write_groundtruth", "read_groundtruth"]
 LAYERS = {"ray_o": "XYZ", "ray_d": "XYZ", "mirror": "XYZ", "normal": "XYZ",
           "depth": "Y", "mask": "Y"}
 CHANNELS = [f"{layer}.{c}" for layer, cs in LAYERS.items() for c in cs]
+
+#: Memory a pixel of :func:`groundtruth` and :func:`write_groundtruth` takes at
+#: their peak, about (measured: 390 to 490 B in llvm_ad_rgb, 512^2 to 2048^2).
+GROUNDTRUTH_BYTES_PER_PIXEL = 600
 
 
 def _sensor(scene, sensor_index):
@@ -99,6 +104,9 @@ def groundtruth(scene, sensor_index: int = 0) -> dict:
     M = as_matrix4(params["to_world"])
     alpha = float(params["eccentricity"])
 
+    check_memory(GROUNDTRUTH_BYTES_PER_PIXEL * cw * ch,
+                 f"the ground truth of a {cw}x{ch} film ({cw * ch / 1e6:.1f} Mpixel)",
+                 "lower the resolution")
     jj, ii = np.mgrid[0:ch, 0:cw]
     # film position = sample * crop_size + crop_offset (in pixels): pixel centres
     samples = np.c_[(ii.ravel() + 0.5) / cw, (jj.ravel() + 0.5) / ch]

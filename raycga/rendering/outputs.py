@@ -1,53 +1,140 @@
-"""The files of a render, each written atomically: the EXR, its PNG preview and,
-for a central catadioptric rig, its camera model (``.omnidir.json``).
+"""The files of a render, written all or nothing: the EXR (every channel of the
+film, with its own channel names: AOVs become layers), its PNG preview (the
+colour channels, with alpha if the film has it) and, for a central
+catadioptric rig, its camera model (``.omnidir.json``).
 
-Every output goes to a temporary file in the same folder and is renamed into
-place (:mod:`raycga.atomic`), so that a failure never leaves a partial or
-corrupt file behind.
+The files are computed first, staged beside their paths and renamed into place
+together (:class:`raycga.atomic.OutputSet`), so that a failure never leaves a
+partial or corrupt file, nor one file of a set without the others.
 """
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
 import mitsuba as mi
 import numpy as np
 
-from ..atomic import atomic_write
+from .. import __version__
+from ..atomic import OutputSet, atomic_write
 from ..cameras import UnifiedCamera
-from ..cameras.opencv import sidecar_path, write_sidecar
+from ..cameras.opencv import sidecar_path, to_opencv
 from ..errors import RenderError, SceneError
+from .render import Image
 from .scene import camera as scene_camera
 
-__all__ = ["write_exr", "write_png", "read_exr", "write_render", "write_render_sidecar"]
+__all__ = ["write_exr", "write_png", "read_exr", "write_render", "render_sidecar",
+           "write_render_sidecar", "exr_bitmap", "png_bitmap", "OUTPUT_SUFFIXES"]
+
+#: What ``write_render`` writes beside ``path`` (an .exr).
+OUTPUT_SUFFIXES = (".exr", ".png", ".omnidir.json")
 
 
-def write_exr(image: np.ndarray, path: str | os.PathLike) -> None:
-    """Write a float image as OpenEXR (float32), atomically."""
-    arr = np.ascontiguousarray(image, dtype=np.float32)
-    atomic_write(path, lambda tmp: mi.Bitmap(arr).write(tmp))
+def _as_image(image) -> Image:
+    if isinstance(image, Image):
+        return image
+    arr = np.asarray(image, dtype=np.float32)
+    if arr.ndim == 2:
+        arr = arr[..., None]
+    C = arr.shape[2]
+    names = {1: ("Y",), 2: ("Y", "A"), 3: ("R", "G", "B"), 4: ("R", "G", "B", "A")}.get(
+        C, tuple(f"C{k}" for k in range(C)))
+    fmt = {1: "Y", 2: "YA", 3: "RGB", 4: "RGBA"}.get(C, "MultiChannel")
+    return Image(arr, names, fmt, min(C, 3) if C > 4 else C, spp=0, passes=0)
 
 
-def write_png(image: np.ndarray, path: str | os.PathLike) -> None:
+def exr_bitmap(image) -> "mi.Bitmap":
+    """The float32 bitmap of every channel of a render (an :class:`Image` or
+    an array (H, W, C)), with the film's channel names and raycga's metadata
+    (``raycga.spp``, ``raycga.passes``, ``raycga.version``): what the EXR holds."""
+    im = _as_image(image)
+    arr = np.ascontiguousarray(im.pixels, dtype=np.float32)
+    fmt = getattr(mi.Bitmap.PixelFormat, im.pixel_format)
+    bmp = mi.Bitmap(arr, fmt, list(im.channels)) if im.pixel_format == "MultiChannel" else \
+        mi.Bitmap(arr, fmt)
+    meta = bmp.metadata()
+    meta["raycga.version"] = __version__
+    if im.spp:
+        meta["raycga.spp"] = int(im.spp)
+        meta["raycga.passes"] = int(im.passes)
+    for k, v in im.metadata.items():
+        meta[f"raycga.{k}"] = v
+    return bmp
+
+
+def png_bitmap(image) -> "mi.Bitmap":
+    """The sRGB 8-bit preview of a render's colour channels (RGB, with alpha
+    if the film has it; luminance films stay grey; AOVs are left out)."""
+    im = _as_image(image)
+    colour = np.ascontiguousarray(np.clip(im.colour, 0.0, None), dtype=np.float32)
+    src_fmt = im.colour_format
+    if src_fmt == "MultiChannel":          # an unnamed colour: its first three channels
+        colour = np.ascontiguousarray(colour[..., :3])
+        src_fmt = "RGB" if colour.shape[2] == 3 else "Y"
+    target = {"XYZ": "RGB", "XYZA": "RGBA"}.get(src_fmt, src_fmt)
+    bmp = mi.Bitmap(colour, getattr(mi.Bitmap.PixelFormat, src_fmt))
+    return bmp.convert(getattr(mi.Bitmap.PixelFormat, target), mi.Struct.Type.UInt8,
+                       srgb_gamma=True)
+
+
+def write_exr(image, path: str | os.PathLike) -> None:
+    """Write a float image (an :class:`~raycga.rendering.render.Image` or an
+    array) as OpenEXR (float32, every channel), atomically."""
+    bmp = exr_bitmap(image)
+    atomic_write(path, lambda tmp: bmp.write(tmp))
+
+
+def write_png(image, path: str | os.PathLike) -> None:
     """Write an sRGB 8-bit preview of a linear float image, atomically."""
-    arr = np.ascontiguousarray(np.clip(image, 0.0, None), dtype=np.float32)
-    bmp = mi.Bitmap(arr)
-    fmt = mi.Bitmap.PixelFormat.RGB if arr.ndim == 3 and arr.shape[2] == 3 else mi.Bitmap.PixelFormat.Y
-    png = bmp.convert(fmt, mi.Struct.Type.UInt8, srgb_gamma=True)
+    png = png_bitmap(image)
     atomic_write(path, lambda tmp: png.write(tmp))
 
 
-def write_render(scene, image: np.ndarray, path: str | os.PathLike,
-                 camera=None) -> list[Path]:
-    """Write a render as ``path`` (EXR), its PNG preview beside it and, for a
-    central catadioptric rig, its unified camera model (``.omnidir.json``,
-    :func:`write_render_sidecar`, which takes ``camera`` if the caller has
-    built it); each file atomically.  Returns the paths written."""
+def render_sidecar(scene, camera=None, sensor_index: int = 0) -> dict | None:
+    """The unified (cv2.omnidir) model of a loaded scene's rig as the dict
+    the ``.omnidir.json`` holds, or ``None`` when the scene is not a central
+    catadioptric rig (:class:`~raycga.errors.SceneError`: a non-central rig,
+    a plain camera).  ``camera`` is the rig's model if the caller has it
+    (:func:`raycga.rendering.scene.rig`)."""
+    cam = camera
+    if cam is not None and not isinstance(cam, UnifiedCamera):
+        return None                  # a non-central rig (TracedRig): no unified model
+    if cam is None:
+        try:
+            cam = scene_camera(scene, sensor_index)
+        except SceneError:
+            return None
+    return to_opencv(cam)
+
+
+def write_render(scene, image, path: str | os.PathLike, camera=None,
+                 out: OutputSet | None = None) -> list[Path]:
+    """Write a render as ``path`` (EXR, every channel of the film), its PNG
+    preview beside it and, for a central catadioptric rig, its unified camera
+    model (``.omnidir.json``, :func:`render_sidecar`, which takes ``camera``
+    if the caller has built it; ``False``: the scene has none): all or nothing (:class:`~raycga.atomic.OutputSet`;
+    pass ``out`` to make them part of a larger set, committed by its owner).
+    Everything is computed before the first file is staged.  Returns the
+    paths written."""
     path = Path(path)
-    write_exr(image, path)
-    write_png(image, path.with_suffix(".png"))
-    side = write_render_sidecar(scene, path, camera=camera)
-    return [path, path.with_suffix(".png")] + ([side] if side is not None else [])
+    exr, png = exr_bitmap(image), png_bitmap(image)
+    side = None if camera is False else render_sidecar(scene, camera=camera)
+    own = out is None
+    out = OutputSet() if own else out
+    try:
+        out.add(path, lambda tmp: exr.write(tmp))
+        out.add(path.with_suffix(".png"), lambda tmp: png.write(tmp))
+        if side is not None:
+            out.add(sidecar_path(path),
+                    lambda tmp: Path(tmp).write_text(json.dumps(side, indent=2) + "\n"))
+        if own:
+            out.commit()
+    except BaseException:
+        if own:
+            out.discard()
+        raise
+    return [path, path.with_suffix(".png")] + ([sidecar_path(path)] if side is not None else [])
 
 
 def read_exr(path: str | os.PathLike) -> np.ndarray:
@@ -67,19 +154,12 @@ def write_render_sidecar(scene, render_path, sensor_index=0, camera=None):
     """Write the unified (cv2.omnidir) model of a loaded Mitsuba scene's rig
     next to its render (:func:`sidecar_path`), atomically.
 
-    ``camera`` is the rig's model if the caller has it already
-    (:func:`raycga.rendering.scene.camera` or :func:`~raycga.rendering.scene.rig`
-    of the scene); otherwise it is built here.
     Returns the sidecar's path, or ``None`` (nothing written) when the scene is
-    not a central catadioptric rig (:class:`~raycga.errors.SceneError`, e.g. a
-    non-central rig or a plain camera).
+    not a central catadioptric rig (:func:`render_sidecar`).
     """
-    cam = camera
-    if cam is not None and not isinstance(cam, UnifiedCamera):
-        return None                  # a non-central rig (TracedRig): no unified model
-    if cam is None:
-        try:
-            cam = scene_camera(scene, sensor_index)
-        except SceneError:
-            return None
-    return write_sidecar(cam, sidecar_path(render_path))
+    side = render_sidecar(scene, camera=camera, sensor_index=sensor_index)
+    if side is None:
+        return None
+    path = sidecar_path(render_path)
+    atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(side, indent=2) + "\n"))
+    return path

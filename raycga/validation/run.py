@@ -42,7 +42,7 @@ class ValidationRun:
 
 def validate_scene(scene_path, *, exr=None, spp=None, resolution=None, variant="llvm_ad_rgb",
                    params=None, tolerances=None, max_radius=None, save=None, progress=True,
-                   max_se_fraction=None) -> ValidationRun:
+                   max_se_fraction=None, out=None) -> ValidationRun:
     """Render (or read) a catadioptric scene and validate its line images (a
     central rig's against its analytic line images, a non-central one's
     against the curves of its lines' projected points).
@@ -51,7 +51,9 @@ def validate_scene(scene_path, *, exr=None, spp=None, resolution=None, variant="
     :func:`~raycga.validation.pipeline.validate_line_images`).  Raises
     :class:`~raycga.errors.UsageError` (or its :class:`~raycga.errors.SceneError`)
     for a scene that is not a catadioptric rig of emissive lines or an image that
-    does not fit it.
+    does not fit it.  ``save`` (an .exr path) also writes the render, all or
+    nothing (:func:`~raycga.rendering.outputs.write_render`); into the
+    :class:`~raycga.atomic.OutputSet` ``out`` if given (its owner commits it).
     """
     R.set_variant(variant)
     scene = R.load_scene(scene_path, resolution, **(params or {}))
@@ -68,11 +70,12 @@ def validate_scene(scene_path, *, exr=None, spp=None, resolution=None, variant="
             raise UsageError(f"image '{exr}' is {img.shape[1]}x{img.shape[0]} but the scene's "
                              f"film is {cam.resolution[0]}x{cam.resolution[1]}")
     else:
-        img = R.render(scene, spp=spp, progress=progress)
+        img = R.render_image(scene, spp=spp, progress=progress)
         if save:
-            outputs.write_render(scene, img, save, camera=cam)   # EXR, PNG, camera model
+            outputs.write_render(scene, img, save, camera=cam, out=out)   # EXR, PNG, camera model
     tol = Tolerances(**(tolerances or {}))
-    results = validate_line_images(img, cam, [(l.p0, l.p1, l.radius) for l in lines],
+    pixels = img.pixels if isinstance(img, R.Image) else img
+    results = validate_line_images(pixels, cam, [(l.p0, l.p1, l.radius) for l in lines],
                                    max_radius_px=max_radius, tolerances=tol,
                                    max_se_fraction=max_se_fraction)
     return ValidationRun(results=results, tolerances=tol, names=[l.name for l in lines])

@@ -232,7 +232,7 @@ def test_failure_mid_sequence_leaves_nothing_behind(tmp_path, monkeypatch):
     from raycga.rendering import render as R
 
     calls = {"n": 0}
-    real = R.render
+    real = R.render_image
 
     def flaky(*a, **k):
         calls["n"] += 1
@@ -240,7 +240,7 @@ def test_failure_mid_sequence_leaves_nothing_behind(tmp_path, monkeypatch):
             raise RenderError("the render has non-finite pixels")
         return real(*a, **k)
 
-    monkeypatch.setattr(R, "render", flaky)
+    monkeypatch.setattr(R, "render_image", flaky)
     out = tmp_path / "seq"
     code = main(["animate", str(SCENES / "lines_exact.xml"), "-o", str(out), "--frames", "4",
                  "--spp", "1", "--resolution", "16x16", "--variant", "scalar_rgb", "--quiet"])
