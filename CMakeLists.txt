@@ -67,3 +67,7 @@ foreach(name IN LISTS RAYCGA_PLUGINS)
     BUILD_RPATH "${MI_DIR};${DR_DIR}")
   install(TARGETS ${name} LIBRARY DESTINATION raycga/plugins)
 endforeach()
+
+# The demo scenes travel with the package (raycga demo after a plain pip install).
+install(DIRECTORY scenes/ DESTINATION raycga/scenes FILES_MATCHING PATTERN "*.xml"
+  PATTERN "*.json" PATTERN "*.exr" PATTERN "*.png")

@@ -26,6 +26,7 @@ import importlib.util
 import os
 import sys
 import warnings
+from importlib.metadata import PackageNotFoundError, distribution
 from pathlib import Path
 
 from . import _llvm
@@ -59,27 +60,56 @@ def _check_llvm_order() -> None:
 _check_llvm_order()
 
 
+def _installed_package() -> Path | None:
+    """raycga's folder in the installed distribution (``site-packages/raycga``),
+    or ``None``; when this copy is a source checkout (``import raycga`` from the
+    checkout's root finds the sources first), the compiled plugins and the
+    demo scenes are there."""
+    try:
+        try:
+            dist = distribution("raycga")
+        except PackageNotFoundError:
+            return None
+        folder = Path(dist.locate_file("raycga")).resolve()
+    except Exception:               # a broken installation: nothing to find there
+        return None
+    return folder if folder.is_dir() and folder != Path(__file__).resolve().parent else None
+
+
+def _has_plugins(base: Path) -> list[str]:
+    return [n for n in PLUGINS if not (base / "plugins" / f"{n}.so").is_file()]
+
+
 def plugin_dir() -> Path:
     """The folder that holds raycga's ``plugins/<name>.so``: pass it to the
     ``mitsuba`` command-line program as ``mitsuba -a DIR``.
 
-    ``RAYCGA_PLUGIN_DIR`` overrides it (a folder holding ``plugins/``).
-    Raises ``FileNotFoundError`` when the plugins were not built (raycga was
-    not installed with ``pip install .``).
+    ``RAYCGA_PLUGIN_DIR`` overrides it (a folder holding ``plugins/``).  Else
+    it is this package's folder, or, when this is a source checkout without
+    built plugins (run from the checkout's root after ``pip install .``), the
+    installed distribution's.  Raises ``FileNotFoundError`` when the plugins
+    were not built (raycga was not installed with ``pip install .``).
     """
     env = os.environ.get("RAYCGA_PLUGIN_DIR")
-    base = Path(env) if env else Path(__file__).resolve().parent
-    missing = [n for n in PLUGINS if not (base / "plugins" / f"{n}.so").is_file()]
-    if missing and env:
-        raise FileNotFoundError(
-            f"raycga: RAYCGA_PLUGIN_DIR='{env}' does not hold raycga's compiled plugins "
-            f"({', '.join(missing)} missing from {base / 'plugins'}); point it at a folder "
-            "that holds plugins/<name>.so, or unset it")
-    if missing:
-        raise FileNotFoundError(
-            f"raycga: compiled plugins {missing} not found in {base / 'plugins'}; "
-            "build and install raycga with 'pip install .' (or 'make install')")
-    return base
+    if env:
+        missing = _has_plugins(Path(env))
+        if missing:
+            raise FileNotFoundError(
+                f"raycga: RAYCGA_PLUGIN_DIR='{env}' does not hold raycga's compiled plugins "
+                f"({', '.join(missing)} missing from {Path(env) / 'plugins'}); point it at a "
+                "folder that holds plugins/<name>.so, or unset it")
+        return Path(env)
+    here = Path(__file__).resolve().parent
+    missing = _has_plugins(here)
+    if not missing:
+        return here
+    installed = _installed_package()
+    if installed is not None and not _has_plugins(installed):
+        return installed
+    raise FileNotFoundError(
+        f"raycga: compiled plugins {missing} not found in {here / 'plugins'}"
+        + (f" nor in the installed {installed / 'plugins'}" if installed else "")
+        + "; build and install raycga with 'pip install .' (or 'make install')")
 
 
 def plugin_names() -> tuple[str, ...]:

@@ -24,17 +24,20 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import os
+import select
 import shutil
 import signal
 import tempfile
 import threading
+import time
 from pathlib import Path
 from typing import Callable, Iterable
 
 from .errors import Interrupted, OutputError
 
 __all__ = ["atomic_write", "write_text", "OutputSet", "locked", "check_output_file",
-           "check_output_dir", "signals_as_interrupts", "signals_deferred", "checkpoint"]
+           "check_output_dir", "signals_as_interrupts", "signals_deferred", "checkpoint",
+           "temporary_folder", "GRACE_SECONDS"]
 
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _late: list[BaseException] = []        # signals that came while a set was committed
@@ -52,22 +55,94 @@ def _raise_interrupted(signum, frame):
     raise Interrupted(signum)
 
 
+#: Seconds the main thread has, after a SIGINT or SIGTERM, to unwind by itself
+#: before the watchdog of :func:`signals_as_interrupts` ends the process.
+GRACE_SECONDS = 10.0
+
+_temporaries: set[str] = set()         # staging folders alive now (removed by a forced exit)
+
+
+_forcing = threading.Event()            # set by a forced exit: no new temporaries
+
+
+def _register(path) -> None:
+    _temporaries.add(str(path))
+    if _forcing.is_set():                   # the process is ending: the main thread raced it
+        shutil.rmtree(path, ignore_errors=True)
+
+
+def _unregister(path) -> None:
+    _temporaries.discard(str(path))
+
+
+def _force_exit(label: str, signum: int) -> None:
+    """The main thread did not unwind (stuck in native code): remove the
+    temporaries and end the process with ``128 + signum``."""
+    _forcing.set()
+    for _ in range(2):                      # again, for one the main thread made meanwhile
+        for t in list(_temporaries):
+            shutil.rmtree(t, ignore_errors=True)
+        time.sleep(0.05)
+    try:
+        os.write(2, f"\n{label}: interrupted\n".encode())
+    finally:
+        os._exit(128 + signum)
+
+
+def _watchdog(rfd: int, label: str) -> None:
+    """Read the signal numbers Python's C-level handler writes to the wakeup
+    fd (this thread runs while the main thread waits in native code with the
+    GIL released); end the process on a second signal, or when the first one
+    has not been acted on within :data:`GRACE_SECONDS`."""
+    first = None
+    while True:
+        timeout = None if first is None else max(0.0, first[1] + GRACE_SECONDS - time.time())
+        ready, _, _ = select.select([rfd], [], [], timeout)
+        if not ready:                       # the grace period is over
+            _force_exit(label, first[0])
+        data = os.read(rfd, 64)
+        if not data:                        # closed: the command is over
+            return
+        for signum in data:
+            if signum not in _SIGNALS:
+                continue
+            if first is not None:
+                _force_exit(label, first[0])
+            first = (signum, time.time())
+
+
 @contextlib.contextmanager
-def signals_as_interrupts():
+def signals_as_interrupts(label: str = "raycga"):
     """While active (main thread only), SIGINT and SIGTERM raise
     :class:`~raycga.errors.Interrupted` instead of ``KeyboardInterrupt`` or
     ending the process at once: temporary files are removed as the exception
     unwinds.  The command line runs every command under it.
+
+    Python acts on a signal only when the main thread runs Python code; if it
+    waits in native code (a render, a file write) for longer than
+    :data:`GRACE_SECONDS` after the signal, or a second signal comes, a
+    watchdog thread removes the staging folders, prints ``label:
+    interrupted`` and ends the process with ``128 + signum``.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     old = {s: signal.signal(s, _raise_interrupted) for s in _SIGNALS}
+    rfd, wfd = os.pipe()
+    os.set_blocking(wfd, False)
+    old_wakeup = signal.set_wakeup_fd(wfd, warn_on_full_buffer=False)
+    dog = threading.Thread(target=_watchdog, args=(rfd, label), daemon=True,
+                           name="raycga-signal-watchdog")
+    dog.start()
     try:
         yield
     finally:
+        signal.set_wakeup_fd(old_wakeup)
         for s, h in old.items():
             signal.signal(s, h)
+        os.close(wfd)                       # the watchdog reads EOF and ends
+        dog.join(timeout=1.0)
+        os.close(rfd)
         _late.clear()
 
 
@@ -282,6 +357,7 @@ class OutputSet:
         if folder not in self._staging:
             folder.mkdir(parents=True, exist_ok=True)
             self._staging[folder] = Path(tempfile.mkdtemp(prefix=f".{path.stem}.", dir=folder))
+            _register(self._staging[folder])
         return self._staging[folder] / path.name
 
     def add(self, path: str | os.PathLike, write: Callable[[str], object] | None) -> Path:
@@ -349,4 +425,21 @@ class OutputSet:
         """Remove the staging folders (and what is left in them)."""
         for folder in self._staging.values():
             shutil.rmtree(folder, ignore_errors=True)
+            _unregister(folder)
         self._staging.clear()
+
+
+@contextlib.contextmanager
+def temporary_folder(beside: str | os.PathLike):
+    """A hidden temporary folder ``.<name>.XXXXXXXX`` beside ``beside`` (same
+    file system, so its contents can be renamed into place), removed at the
+    end, on an error, on an interruption and by a forced exit."""
+    beside = Path(beside)
+    beside.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{beside.name}.", dir=beside.parent))
+    _register(tmp)
+    try:
+        yield tmp
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+        _unregister(tmp)

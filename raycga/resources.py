@@ -8,7 +8,6 @@ exceeds it, with the figures in the message.
 """
 from __future__ import annotations
 
-import os
 import resource
 from pathlib import Path
 

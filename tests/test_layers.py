@@ -2,7 +2,7 @@
 counted), every module imports only its own layer and those below, imports
 stand at the top of files, and the math layers work without Mitsuba and Dr.Jit.
 
-Layers, from the bottom: the base modules (``raycga/__init__``, ``_llvm``,
+Layers, from the bottom: the base modules (``raycga/__init__``, ``_llvm``, ``resources``, ``progress``,
 ``errors``, ``atomic``), ``cga``, ``geometry``, ``cameras``, ``rendering``,
 ``validation``, ``animation``, ``apps``.
 """
@@ -18,7 +18,8 @@ import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "raycga"
 LAYERS = ["cga", "geometry", "cameras", "rendering", "validation", "animation", "apps"]
-BASE = {"raycga", "raycga._llvm", "raycga.errors", "raycga.atomic"}
+BASE = {"raycga", "raycga._llvm", "raycga.errors", "raycga.atomic", "raycga.resources",
+        "raycga.progress"}
 #: ``python -m raycga`` is the command line: the top layer
 ENTRY = {"raycga.__main__": "apps"}
 #: third-party modules that may be imported inside a function: optional accelerators

@@ -1,10 +1,21 @@
-"""The unified-model camera files against OpenCV's own ``cv2.omnidir``.
+"""The unified-model camera files against OpenCV's own ``cv2.omnidir`` (and
+Kalibr's omni projection).
 
 Every render of a central rig comes with ``<run>.omnidir.json``: the rig as
 Mei's unified camera model in the convention of ``cv2.omnidir.projectPoints``
 (``K``, ``xi``, ``D``, ``rvec``, ``tvec``, ``image_size``; conventions in
-``raycga/cameras/opencv.py``).  For each such file in ``RENDERS`` (``--renders``,
-default ``renders/``; the demo's and ``line_images.py``'s):
+``raycga/cameras/opencv.py``), and the same camera as an OpenCV FileStorage
+YAML (``<run>.opencv.yaml``) and a Kalibr camchain (``<run>.kalibr.yaml``,
+``raycga/cameras/kalibr.py``).  For each ``.omnidir.json`` in ``RENDERS``
+(``--renders``, default ``renders/``; the demo's and ``line_images.py``'s):
+
+0. **The files agree.**  ``cv2.FileStorage`` reads ``K``, ``D``, ``xi``,
+   ``rvec`` and ``tvec`` of the ``.opencv.yaml`` back exactly as the JSON has
+   them.  A run without the YAML files (renders of an older raycga) gets them
+   made from its camera model (``raycga.cameras.camera_files``; the report
+   says so).  Below, *cv2* projects with the FileStorage's parameters and
+   *Kalibr* with the ``.kalibr.yaml``'s intrinsics in the frame its comments
+   state (``X = A X_world + b``), by Kalibr's ``OmniProjection`` equations.
 
 1. **raycga's model.**  Seeded random 3-D points that the rig sees (pixels
    drawn uniformly over the image, their viewing directions, distances from
@@ -22,7 +33,10 @@ default ``renders/``; the demo's and ``line_images.py``'s):
    centre (pixel ``(i, j)``: OpenCV's ``(i, j)``).  The sensor computes its rays
    in float32: the tolerance is ``GT_TOL_ULPS`` float32 epsilons (2^-24) of the
    image size.  The shape path (Mitsuba's own camera and a mirror shape) has no
-   such ground truth.
+   such ground truth.  Kalibr's projection is held to the same bound, and
+   ``cv2.omnidir.undistortPoints`` of every mirror pixel is compared with the
+   sensor's ray: the fraction of its (unsigned) bearings that point backwards
+   (``Xs_z < 0``), against the count the ``.omnidir.json`` states.
 
 The run (scene, scale, resolution, variant) of a file is read from
 ``RENDERS/<run>.json`` (or the demo's ``summary.json``); a file without one is
@@ -42,7 +56,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
+import tempfile
 import time
 import zlib
 from pathlib import Path
@@ -50,7 +66,7 @@ from pathlib import Path
 import numpy as np
 
 import _common as C                       # imports raycga first
-from raycga.cameras import UnifiedCamera
+from raycga.cameras import UnifiedCamera, camera_file_paths, camera_files
 from raycga.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, RaycgaError, SceneError
 from raycga.rendering import groundtruth as G
 from raycga.rendering import render as R
@@ -83,6 +99,79 @@ def load_cv2():
     return cv2, None
 
 
+def read_filestorage(cv2, path: Path) -> dict:
+    """``K``, ``D``, ``xi``, ``rvec``, ``tvec`` of an ``.opencv.yaml``, as
+    ``cv2.FileStorage`` reads them."""
+    fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
+    if not fs.isOpened():
+        raise ValueError(f"{path}: cv2.FileStorage cannot open it")
+    try:
+        out = {k: fs.getNode(k).mat() for k in ("K", "D", "rvec", "tvec")}
+        out["xi"] = fs.getNode("xi").real()
+    finally:
+        fs.release()
+    if any(v is None for v in out.values()):
+        raise ValueError(f"{path}: no K, D, rvec or tvec matrix: not a camera file")
+    return out
+
+
+def read_kalibr(text: str, path) -> dict:
+    """The intrinsics of a ``.kalibr.yaml`` and its frame ``X = A X_world + b``."""
+    m = re.search(r"^  intrinsics: (\[.*\])$", text, re.M)
+    a = re.search(r"^#\s+A = (\[\[.*\]\])$", text, re.M)
+    b = re.search(r"^#\s+b = (\[.*\])$", text, re.M)
+    if not (m and a and b):
+        raise ValueError(f"{path}: no intrinsics or no stated frame: not a raycga Kalibr file")
+    return {"intrinsics": json.loads(m.group(1)), "A": np.array(json.loads(a.group(1))),
+            "b": np.array(json.loads(b.group(1)))}
+
+
+def kalibr_project(points, kal):
+    """Kalibr's ``OmniProjection::euclideanToKeypoint`` (no distortion) of world
+    points, and its validity test ``X_z > -xi |X|`` (``xi <= 1``)."""
+    xi, fu, fv, cu, cv = kal["intrinsics"]
+    X = np.asarray(points, dtype=np.float64) @ kal["A"].T + kal["b"]
+    d = np.linalg.norm(X, axis=-1)
+    rz = 1.0 / (X[:, 2] + xi * d)
+    valid = X[:, 2] > -(xi if xi <= 1.0 else 1.0 / xi) * d
+    return np.stack([fu * X[:, 0] * rz + cu, fv * X[:, 1] * rz + cv], axis=-1), valid
+
+
+def skew_shift(side) -> float:
+    """The most the skew of ``K`` (which the Kalibr file leaves out) moves a pixel of the image."""
+    K = np.asarray(side["K"], dtype=np.float64)
+    H = side["image_size"][1]
+    return float(abs(K[0, 1]) * max(abs(K[1, 2] + 0.5), abs(H - K[1, 2] - 0.5)) / abs(K[1, 1]))
+
+
+def camera_file_set(cv2, path: Path, side: dict, cam: UnifiedCamera, tmp: Path) -> dict:
+    """The FileStorage parameters and the Kalibr camera of a run: from its
+    ``.opencv.yaml`` and ``.kalibr.yaml``, or made from ``cam`` where missing."""
+    name = path.name[: -len(".omnidir.json")]
+    paths = camera_file_paths(path.with_name(name + ".exr"))
+    made, texts = [], None
+    for suffix in (".opencv.yaml", ".kalibr.yaml"):
+        if not paths[suffix].is_file():
+            texts = camera_files(cam) if texts is None else texts
+            if suffix not in texts:            # a skewed K: no Kalibr file
+                paths[suffix] = None
+                continue
+            tmp.mkdir(parents=True, exist_ok=True)
+            paths[suffix] = tmp / (name + suffix)
+            paths[suffix].write_text(texts[suffix])
+            made.append(suffix)
+    fs = read_filestorage(cv2, paths[".opencv.yaml"])
+    if ".opencv.yaml" in made:     # made from today's model: compare with its own JSON
+        side = json.loads(texts[".omnidir.json"])
+    agree = (np.array_equal(fs["K"], side["K"]) and np.array_equal(fs["D"].ravel(), side["D"])
+             and fs["xi"] == side["xi"] and np.array_equal(fs["rvec"].ravel(), side["rvec"])
+             and np.array_equal(fs["tvec"].ravel(), side["tvec"]))
+    kal = (None if paths[".kalibr.yaml"] is None else
+           read_kalibr(paths[".kalibr.yaml"].read_text(), paths[".kalibr.yaml"]))
+    return {"fs": {"K": fs["K"], "D": fs["D"], "xi": fs["xi"], "rvec": fs["rvec"],
+                   "tvec": fs["tvec"]}, "kalibr": kal, "made": made, "agree": bool(agree)}
+
+
 def cv2_project(cv2, points, side):
     """``cv2.omnidir.projectPoints`` of world points (N, 3) with a camera file's parameters."""
     P = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 1, 3))
@@ -112,7 +201,8 @@ def camera_from_file(side) -> UnifiedCamera:
         K=side["K_continuous"], xi=side["xi"], cam_from_local=side["R_cam_from_local"],
         local_from_world=side["to_local"], resolution=side["image_size"],
         theta_min=side["theta_view_deg"][0], theta_max=side["theta_view_deg"][1],
-        alpha=side.get("eccentricity") if ell is not None else None, ell=ell,
+        eccentricity=side.get("eccentricity") if ell is not None else None,
+        semi_latus_rectum=ell,
         mirror_side=-1 if side.get("rig") == "ellipsoidal" else 1, rig=side.get("rig", ""))
 
 
@@ -142,15 +232,22 @@ def seen_points(cam: UnifiedCamera, n: int, rng):
     return P, q
 
 
-def check_model(cv2, cam, side, n, seed):
+def check_model(cv2, cam, files, n, seed):
     P, q = seen_points(cam, n, np.random.default_rng(seed))
-    err = np.hypot(*(cv2_project(cv2, P, side) - (q - 0.5)).T)
-    return {"n": len(P), "max": float(np.max(err)), "median": float(np.median(err))}
+    err = np.hypot(*(cv2_project(cv2, P, files["fs"]) - (q - 0.5)).T)
+    kerr = np.full(1, np.nan)
+    if files["kalibr"] is not None:
+        kp, valid = kalibr_project(P, files["kalibr"])
+        kerr = np.where(valid, np.hypot(*(kp - (q - 0.5)).T), np.inf)
+    return {"n": len(P), "max": float(np.max(err)), "median": float(np.median(err)),
+            "kalibr_max": float(np.max(kerr))}
 
 
-def check_groundtruth(cv2, scene, side, n_pixels, seed):
-    """cv2.omnidir of points along the sensor's ground-truth rays against the
-    pixel centres; ``None`` when the scene's sensor is not the ``catadioptric`` one."""
+def check_groundtruth(cv2, scene, side, files, n_pixels, seed):
+    """cv2.omnidir (and Kalibr's projection) of points along the sensor's
+    ground-truth rays against the pixel centres, and the bearings of
+    cv2.omnidir.undistortPoints against the rays; ``None`` when the scene's
+    sensor is not the ``catadioptric`` one."""
     try:
         gt = G.groundtruth(scene)
     except SceneError:
@@ -166,17 +263,33 @@ def check_groundtruth(cv2, scene, side, n_pixels, seed):
     Rm = cv2.Rodrigues(np.asarray(side["rvec"], dtype=np.float64).reshape(3, 1))[0]
     F = -Rm.T @ np.asarray(side["tvec"], dtype=np.float64)
     r = np.linalg.norm(o - F, axis=1)
-    errs = []
+    errs, kerrs = [], []
     for k in GT_STEPS:
-        ip = cv2_project(cv2, o + (k * r)[:, None] * d, side)
+        X = o + (k * r)[:, None] * d
+        ip = cv2_project(cv2, X, files["fs"])
         errs.append(np.hypot(ip[:, 0] - ii, ip[:, 1] - jj))
+        if files["kalibr"] is not None:
+            kp, valid = kalibr_project(X, files["kalibr"])
+            kerrs.append(np.where(valid, np.hypot(kp[:, 0] - ii, kp[:, 1] - jj), np.inf))
+        else:
+            kerrs.append(np.full(1, np.nan))
     err = np.concatenate(errs)
+    # undistortPoints' bearing (x, y, 1) against the ray's direction from the viewpoint
+    fs = files["fs"]
+    und = cv2.omnidir.undistortPoints(
+        np.ascontiguousarray(np.c_[ii, jj].astype(np.float64).reshape(-1, 1, 2)), fs["K"],
+        fs["D"], np.array([[fs["xi"]]]), np.eye(3)).reshape(-1, 2)
+    view = (o + (2.0 * r)[:, None] * d) - F     # a point the pixel sees, from the viewpoint F
+    cam_dir = view @ Rm.T
+    backward = int(np.sum(np.einsum("ij,ij->i", np.c_[und, np.ones(len(und))], cam_dir) < 0))
     return {"pixels": len(ii), "mask": int(mask.sum()), "n": len(err),
             "max": float(np.max(err)), "median": float(np.median(err)),
-            "per_step": [float(np.max(e)) for e in errs]}
+            "per_step": [float(np.max(e)) for e in errs],
+            "kalibr_max": float(np.max(np.concatenate(kerrs))),
+            "backward": backward, "backward_fraction": backward / max(len(ii), 1)}
 
 
-def check_file(cv2, path: Path, renders: Path, summary, args) -> dict:
+def check_file(cv2, path: Path, renders: Path, summary, args, tmp: Path) -> dict:
     name = path.name[: -len(".omnidir.json")]
     seed = [args.seed, zlib.crc32(name.encode())]        # per file, whatever else is there
     with open(path) as f:
@@ -205,12 +318,32 @@ def check_file(cv2, path: Path, renders: Path, summary, args) -> dict:
     row["path"] = ("exact" if scene is not None and
                    scene.sensors()[0].class_name() == "CatadioptricCamera" else
                    "shape" if scene is not None else "unknown")
-    row["model"] = check_model(cv2, cam, side, args.points, seed)
-    row["gt"] = (check_groundtruth(cv2, scene, side, args.gt_pixels, seed)
+    files = camera_file_set(cv2, path, side, cam, tmp)
+    row["agree"] = files["agree"]
+    if files["made"]:
+        row["notes"].append(f"no {' or '.join(files['made'])} beside the JSON (an older "
+                            "render): made from the camera model")
+    row["model"] = check_model(cv2, cam, files, args.points, seed)
+    row["gt"] = (check_groundtruth(cv2, scene, side, files, args.gt_pixels, seed)
                  if scene is not None else None)
+    stated = side.get("undistort_caveat")
+    row["stated_backward"] = None if stated is None else stated["backward_fraction"]
     row["seconds"] = time.time() - t0
     row["gt_tol"] = gt_tol(row["size"])
     fails = []
+    if not files["agree"]:
+        fails.append(f"`{name}`: cv2.FileStorage does not read the .opencv.yaml's K, D, xi, rvec, "
+                     "tvec back as the .omnidir.json has them")
+    if files["kalibr"] is None:
+        row["notes"].append("no Kalibr file: K has a skew Kalibr's omni model cannot hold")
+    elif not row["model"]["kalibr_max"] <= MODEL_TOL_PX + skew_shift(side):
+        fails.append(f"`{name}`: Kalibr's projection vs raycga's model "
+                     f"{row['model']['kalibr_max']:.3g} px > {MODEL_TOL_PX:g} px + the shift of "
+                     "the skew the Kalibr file leaves out")
+    if (row["gt"] is not None and files["kalibr"] is not None
+            and not row["gt"]["kalibr_max"] <= row["gt_tol"]):
+        fails.append(f"`{name}`: Kalibr's projection vs the sensor's rays "
+                     f"{row['gt']['kalibr_max']:.3g} px > {row['gt_tol']:.3g} px")
     if not row["model"]["max"] <= MODEL_TOL_PX:
         fails.append(f"`{name}`: cv2.omnidir vs raycga's model {row['model']['max']:.3g} px > "
                      f"{MODEL_TOL_PX:g} px")
@@ -225,7 +358,7 @@ def check_file(cv2, path: Path, renders: Path, summary, args) -> dict:
 
 
 def header(cmd, args, extra=()) -> list[str]:
-    return ([f"# The unified-model camera files against OpenCV's `cv2.omnidir`", "",
+    return (["# The unified-model camera files against OpenCV's `cv2.omnidir` and Kalibr", "",
              "Reproduce (from the repository's root, after `make demo` and "
              "`validation/line_images.py`):", "", "```sh", cmd, "```", "",
              "Every render of a central rig comes with `<run>.omnidir.json`, the rig as Mei's "
@@ -235,7 +368,13 @@ def header(cmd, args, extra=()) -> list[str]:
              "model of the same scene (seeded random points the rig sees; both float64), and, for "
              "the exact path, the `catadioptric` sensor's own viewing rays (the per-pixel ground "
              "truth, `raycga groundtruth`): points along each pixel's ray must land on that "
-             "pixel's centre.", "", "## Machine", ""]
+             "pixel's centre. The same camera's OpenCV FileStorage YAML (`<run>.opencv.yaml`) must "
+             "read back (`cv2.FileStorage`) exactly as the JSON, and its Kalibr camchain "
+             "(`<run>.kalibr.yaml`) must do the same with Kalibr's omni projection "
+             "(`OmniProjection::euclideanToKeypoint`) in the frame the file states. "
+             "`cv2.omnidir.undistortPoints` returns unsigned bearings: the fraction of mirror "
+             "pixels where they point backwards is measured against the sensor's rays.",
+             "", "## Machine", ""]
             + C.machine_facts([f"renders: `{C.rel(args.renders)}`"] + list(extra)))
 
 
@@ -252,19 +391,28 @@ def report(rows, cmd, args, failures, n_checks, cv2) -> str:
             f"{', '.join(f'{k:g}' for k in GT_STEPS)} over "
             + ("every mirror pixel" if not args.gt_pixels else
                f"up to {args.gt_pixels} seeded random mirror pixels")
-            + f" of the ground truth (float32 rays), tolerance {tol_note}.", "",
-            "| run | rig | path | scene | scale | ξ | image | model: points | model: max | "
-            "model: median | rays: pixels | rays: max | rays: median | verdict |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+            + f" of the ground truth (float32 rays), tolerance {tol_note}. *Kalibr*: the same "
+              "with Kalibr's projection and the `.kalibr.yaml`. *files*: the `.opencv.yaml` "
+              "reads back as the JSON. *backward*: mirror pixels whose "
+              "`cv2.omnidir.undistortPoints` bearing (x, y, 1) points away from the sensor's ray "
+              "(measured; the JSON's own count in brackets, where the file states one).", "",
+            "| run | rig | path | scene | scale | ξ | image | files | model: points | model: max | "
+            "model: median | Kalibr model: max | rays: pixels | rays: max | rays: median | "
+            "Kalibr rays: max | backward | verdict |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         m, g = r["model"], r["gt"]
-        gcols = (f"{g['pixels']} × {len(GT_STEPS)} | {g['max']:.2e} | {g['median']:.2e}"
-                 if g else "– | – | –")
+        gcols = (f"{g['pixels']} × {len(GT_STEPS)} | {g['max']:.2e} | {g['median']:.2e} "
+                 f"| {C.fmt(g['kalibr_max'], '.2e')}" if g else "– | – | – | –")
+        back = "–" if g is None else f"{100.0 * g['backward_fraction']:.2f} %"
+        if r["stated_backward"] is not None:
+            back += f" ({100.0 * r['stated_backward']:.2f} %)"
         scene = f"`{r['scene']}`" if r["scene"] != "–" else "–"
         out.append(f"| `{r['run']}` | {r['rig']} | {r['path']} | {scene} "
                    f"| {C.fmt(r['scale'], 'g')} | {r['xi']:.6g} | {r['size'][0]}×{r['size'][1]} "
-                   f"| {m['n']} | {m['max']:.2e} | {m['median']:.2e} | {gcols} "
-                   f"| {'**FAIL**' if r['fails'] else 'pass'} |")
+                   f"| {'same' if r['agree'] else '**differ**'} "
+                   f"| {m['n']} | {m['max']:.2e} | {m['median']:.2e} | {C.fmt(m['kalibr_max'], '.2e')} "
+                   f"| {gcols} | {back} | {'**FAIL**' if r['fails'] else 'pass'} |")
     notes = [f"- `{r['run']}`: {n}" for r in rows for n in r["notes"]]
     shape = [r["run"] for r in rows if r["gt"] is None and r["source"] == "scene"]
     if shape:
@@ -277,21 +425,33 @@ def report(rows, cmd, args, failures, n_checks, cv2) -> str:
     ms = [r["model"] for r in rows]
     out += ["", "## Summary", "",
             f"- cv2.omnidir against raycga's model: {sum(m['n'] for m in ms)} points over "
-            f"{len(ms)} camera files, largest difference {max(m['max'] for m in ms):.2e} px."]
+            f"{len(ms)} camera files, largest difference {max(m['max'] for m in ms):.2e} px "
+            f"(Kalibr's projection: {float(np.nanmax([m['kalibr_max'] for m in ms])):.2e} px)."]
     if gts:
         out.append(f"- cv2.omnidir against the sensor's rays: {sum(g['n'] for g in gts)} points "
                    f"along the rays of {sum(g['pixels'] for g in gts)} pixels over {len(gts)} "
                    f"camera files, largest distance from the pixel centre "
                    f"{max(g['max'] for g in gts):.2e} px, median "
-                   f"{float(np.median([g['median'] for g in gts])):.2e} px (the rays are float32).")
+                   f"{float(np.median([g['median'] for g in gts])):.2e} px (the rays are float32); "
+                   f"Kalibr's projection: largest {float(np.nanmax([g['kalibr_max'] for g in gts])):.2e} px.")
+        by_rig = {}
+        for r in rows:
+            if r["gt"]:
+                by_rig.setdefault(r["rig"], []).append(r["gt"]["backward_fraction"])
+        out.append("- cv2.omnidir.undistortPoints: bearings pointing backwards (Xs_z < 0), "
+                   "fraction of the mirror pixels: "
+                   + ", ".join(f"{rig} {100.0 * min(v):.2f}–{100.0 * max(v):.2f} %"
+                               if min(v) != max(v) else f"{rig} {100.0 * v[0]:.2f} %"
+                               for rig, v in sorted(by_rig.items())) + ".")
     out += ["", "## Verdict", ""]
     if failures:
         out += [f"**FAILED**: {len(failures)} of {n_checks} checks:", ""]
         out += [f"- {f}" for f in failures]
     else:
-        out.append(f"All {n_checks} checks pass: OpenCV's `cv2.omnidir.projectPoints` with every "
-                   f"camera file reproduces raycga's model to {MODEL_TOL_PX:g} px"
-                   + (" and lands the points of the exact path's viewing rays on their pixels' "
+        out.append(f"All {n_checks} checks pass: every `.opencv.yaml` reads back as its JSON, "
+                   "and OpenCV's `cv2.omnidir.projectPoints` and Kalibr's omni projection with "
+                   f"every camera file reproduce raycga's model to {MODEL_TOL_PX:g} px"
+                   + (" and land the points of the exact path's viewing rays on their pixels' "
                       "centres to float32 precision." if gts else
                       "; no file had ground-truth rays to check."))
     return "\n".join(out).rstrip() + "\n"
@@ -334,12 +494,13 @@ def main(argv=None) -> int:
         summary = C.load_summary(args.renders)
         print(f"omnidir_opencv: {len(files)} camera files in {C.rel(args.renders)}",
               file=sys.stderr)
-        rows = [check_file(cv2, f, args.renders, summary, args) for f in files]
+        with tempfile.TemporaryDirectory() as tmp:
+            rows = [check_file(cv2, f, args.renders, summary, args, Path(tmp)) for f in files]
     except (RaycgaError, ValueError, KeyError, json.JSONDecodeError) as e:
         print(f"omnidir_opencv: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     failures = [f for r in rows for f in r["fails"]]
-    n_checks = len(rows) + sum(r["gt"] is not None for r in rows)
+    n_checks = 3 * len(rows) + 2 * sum(r["gt"] is not None for r in rows)
     C.finish(report(rows, cmd, args, failures, n_checks, cv2), args.out)
     return EXIT_FAILED if failures else EXIT_OK
 

@@ -62,16 +62,14 @@ from __future__ import annotations
 import json
 import os
 import re
-import shutil
-import sys
-import tempfile
 from pathlib import Path
 
 import mitsuba as mi
 import numpy as np
 
-from ..atomic import check_output_dir, locked, signals_deferred
+from ..atomic import check_output_dir, locked, signals_deferred, temporary_folder
 from ..errors import SceneError, UsageError
+from ..progress import Progress
 from ..rendering import outputs, render as R
 from .motion import (SCHEMES, Interpolant, key_rotors, pose_components, pose_matrices,
                      rotor_from_pose)
@@ -92,7 +90,7 @@ DEMO_KEYS = {
     ],
 }
 
-_FRAME_RE = re.compile(r"^frame_(\d{4,})\.(exr|png|omnidir\.json)$")
+_FRAME_RE = re.compile(r"^frame_(\d{4,})\.(exr|png|omnidir\.json|opencv\.yaml|kalibr\.yaml)$")
 
 
 # ------------------------------------------------------------------ key poses
@@ -371,11 +369,10 @@ def render_trajectory(scene_path, out, keys=None, times=None, scheme=None, frame
     sp = mi.traverse(sensor)
     s_rig = model["rig_scale"]
     out = check_output_dir(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
+    with temporary_folder(out) as tmp:
         names = []
-        try:
+        prog = progress if isinstance(progress, Progress) else Progress(bool(progress))
+        with prog.count(len(M), "frames", "animate") as bar:
             for k, Mk in enumerate(M):
                 to_world = Mk @ np.diag([s_rig, s_rig, s_rig, 1.0])
                 _set_to_world(sp, to_world)
@@ -383,12 +380,7 @@ def render_trajectory(scene_path, out, keys=None, times=None, scheme=None, frame
                 name = f"frame_{k:04d}"
                 outputs.write_render(scene, img, tmp / f"{name}.exr")   # with this frame's cv2.omnidir model
                 names.append(name)
-                if progress:
-                    sys.stderr.write(f"\r  animate: frame {k + 1}/{len(M)} (t = {ft[k]:.4g})")
-                    sys.stderr.flush()
-        finally:
-            if progress:
-                sys.stderr.write("\n")
+                bar.update(1)
         (tmp / "groundtruth.txt").write_text(
             f"# raycga animate: {Path(scene_path).name}, scheme {scheme}, {len(M)} frames\n"
             "# world-from-camera (camera = mirror frame), see camera.json\n"
@@ -414,6 +406,4 @@ def render_trajectory(scene_path, out, keys=None, times=None, scheme=None, frame
                     f.unlink()
             for f in sorted(tmp.iterdir()):
                 os.replace(f, out / f.name)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return model

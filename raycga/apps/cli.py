@@ -1,12 +1,17 @@
-"""The ``raycga`` command line: render scenes, validate line images, run the demo.
+"""The raycga command line: render scenes, validate line images, run the demo.
 
-    raycga render SCENE.xml -o OUT.exr [--spp N] [--resolution WxH] [--variant V]
-    raycga validate SCENE.xml [--exr IMAGE.exr] [--json OUT.json] [...]
+    raycga render SCENE.xml [SCENE.xml ...] [-o OUT.exr|.png|.jpg|FOLDER] [-m VARIANT] [...]
+    raycga validate SCENE.xml [--exr IMAGE.exr] [--json OUT.json] [--save OUT.exr] [...]
     raycga demo [--out renders]
     raycga animate SCENE.xml -o OUTDIR [--keys KEYS] [--scheme S] [--frames N] [...]
     raycga deform [--out renders]
-    raycga groundtruth SCENE.xml -o GT.exr [--resolution WxH] [--variant V]
+    raycga groundtruth SCENE.xml -o GT.exr [...]
     raycga plugin-dir
+    raycga --version
+
+The scene options follow the ``mitsuba`` program's: ``-m/--mode`` (or
+``--variant``) for the variant, ``-s/--sensor`` for the sensor index,
+``-t/--threads``, ``-D/--define NAME=VALUE``.
 
 Every command exits 0 on success, 1 when a validation fails, 2 on bad input
 (missing file, malformed scene, out-of-range parameter, an output path that
@@ -25,7 +30,7 @@ import sys
 import traceback
 from pathlib import Path
 
-from .. import plugin_dir
+from .. import __version__, plugin_dir
 from ..animation.motion import SCHEMES
 from ..animation.trajectory import render_trajectory
 from ..atomic import OutputSet, check_output_dir, check_output_file, signals_as_interrupts
@@ -34,11 +39,18 @@ from ..errors import (EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, EXIT_OK, EXIT_
 from ..rendering import outputs
 from ..rendering import render as R
 from ..rendering import scene as S
+from ..progress import Progress
 from ..rendering.groundtruth import write_groundtruth
 from ..rendering.render import DEFAULT_VARIANT, parse_resolution
 from ..validation.run import validate_scene
 from .deform_demo import render_demo
 from .demo import run_demo
+
+try:
+    from importlib.metadata import version as _version
+    _MITSUBA_VERSION, _DRJIT_VERSION = _version("mitsuba"), _version("drjit")
+except Exception:              # not installed as distributions: say so rather than guess
+    _MITSUBA_VERSION = _DRJIT_VERSION = "unknown"
 
 
 def _positive_int(text: str) -> int:
@@ -78,33 +90,66 @@ def _scene_params(pairs):
     return out
 
 
-def _add_scene_options(p: argparse.ArgumentParser) -> None:
-    """--resolution, --variant and -D of the commands that load a scene."""
+def _add_scene_options(p: argparse.ArgumentParser, sensor: bool = True) -> None:
+    """The ``mitsuba`` program's scene options of the commands that load a scene."""
+    p.add_argument("-m", "--mode", "--variant", dest="variant", default=DEFAULT_VARIANT,
+                   metavar="VARIANT", help=f"Mitsuba variant (default: {DEFAULT_VARIANT})")
+    if sensor:
+        p.add_argument("-s", "--sensor", dest="sensor", type=_index, default=0, metavar="INDEX",
+                       help="index of the sensor to render (default 0, the first)")
+    p.add_argument("-t", "--threads", type=_positive_int, default=None, metavar="N",
+                   help="number of rendering threads (default: all cores)")
+    p.add_argument("-D", "--define", dest="params", action="append", metavar="NAME=VALUE",
+                   help="scene parameter ($NAME in the XML), repeatable")
     p.add_argument("--resolution", type=_resolution, metavar="WxH",
                    help="film resolution (default: the scene's)")
-    p.add_argument("--variant", default=DEFAULT_VARIANT,
-                   help=f"Mitsuba variant (default: {DEFAULT_VARIANT})")
-    p.add_argument("-D", dest="params", action="append", metavar="NAME=VALUE",
-                   help="scene parameter ($NAME in the XML), repeatable")
 
 
-def _add_render_options(p: argparse.ArgumentParser) -> None:
+def _add_render_options(p: argparse.ArgumentParser, sensor: bool = True) -> None:
     p.add_argument("--spp", type=_positive_int, help="samples per pixel (default: the scene's)")
-    _add_scene_options(p)
-    p.add_argument("--quiet", action="store_true", help="no progress output")
+    _add_scene_options(p, sensor)
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+
+
+def _index(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(f"expected a sensor index (0, 1, ...), got '{text}'") from e
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected a sensor index (0, 1, ...), got {v}")
+    return v
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="raycga", description=__doc__.split("\n\n")[0])
-    sub = ap.add_subparsers(dest="command", required=True)
+    ap = argparse.ArgumentParser(prog="raycga", description="raycga: exact quadric mirrors and catadioptric "
+                 "cameras for Mitsuba 3. Render scenes, validate line images, write ground truth.",
+                 epilog="Exit status: 0 success, 1 a validation failed, 2 bad input, 3 a bug, "
+                 "130/143 interrupted (SIGINT/SIGTERM). 'raycga COMMAND --help' for a "
+                 "command's options.")
+    ap.add_argument("--version", action="version", version=f"raycga {__version__} "
+                    f"(Mitsuba {_MITSUBA_VERSION}, Dr.Jit {_DRJIT_VERSION})")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    ap._commands = {}
 
-    r = sub.add_parser("render", help="render a Mitsuba scene to EXR (and a PNG preview)")
-    r.add_argument("scene", help="Mitsuba XML scene")
-    r.add_argument("-o", "--output", required=True, help="output .exr (a .png preview is written beside)")
+    def command(name, **k):
+        c = sub.add_parser(name, **k)
+        ap._commands[name] = c
+        return c
+
+    r = command("render", help="render Mitsuba scenes to EXR (with a PNG preview) or PNG/JPEG",
+                description="Render one or more Mitsuba scenes. An .exr output holds every "
+                "channel of the film (AOVs as layers) and gets a PNG preview beside it; a .png "
+                "or .jpg output is the tonemapped picture alone. A central catadioptric rig "
+                "also gets its camera model (.omnidir.json).")
+    r.add_argument("scenes", nargs="+", metavar="SCENE", help="Mitsuba XML scene(s)")
+    r.add_argument("-o", "--output", help="output file (.exr, .png or .jpg) for one scene, or "
+                   "a folder for several (each written as <scene name>.exr); default: "
+                   "<scene name>.exr beside each scene, as the mitsuba program does")
     _add_render_options(r)
 
-    v = sub.add_parser("validate", help="validate the line images (circles, conics, projected "
-                                        "curves) of a catadioptric scene")
+    v = command("validate", help="validate the line images (circles, conics, projected "
+                "curves) of a catadioptric scene")
     v.add_argument("scene", help="Mitsuba XML scene (a catadioptric rig of emissive lines: central, "
                                  "or non-central through the 'catadioptric' sensor)")
     v.add_argument("--exr", help="validate this image instead of rendering the scene")
@@ -130,86 +175,128 @@ def build_parser() -> argparse.ArgumentParser:
                         "tolerance plus 4 standard errors")
     _add_render_options(v)
 
-    d = sub.add_parser("demo", help="render and validate the demo scenes (make demo)")
+    d = command("demo", help="render and validate the demo scenes (make demo)")
     d.add_argument("--out", default="renders", help="output folder (default: renders)")
-    d.add_argument("--scenes", default=None, help="folder of the demo scenes (default: the repo's scenes/)")
+    d.add_argument("--scenes", default=None, help="folder of the demo scenes (default: the "
+                   "checkout's scenes/, else the copy installed with raycga)")
     d.add_argument("--spp", type=_positive_int, default=256, help="samples per pixel (default 256)")
-    d.add_argument("--resolution", type=_resolution, default=(1024, 1024), metavar="WxH")
-    d.add_argument("--variant", default=DEFAULT_VARIANT)
+    d.add_argument("--resolution", type=_resolution, default=(1024, 1024), metavar="WxH",
+                   help="film resolution (default 1024x1024)")
+    d.add_argument("-m", "--mode", "--variant", dest="variant", default=DEFAULT_VARIANT,
+                   metavar="VARIANT", help=f"Mitsuba variant (default: {DEFAULT_VARIANT})")
+    d.add_argument("-t", "--threads", type=_positive_int, default=None, metavar="N",
+                   help="number of rendering threads (default: all cores)")
 
-    sub.add_parser("plugin-dir", help="print the folder to pass to 'mitsuba -a'")
+    command("plugin-dir", help="print the folder to pass to 'mitsuba -a'")
 
-    g = sub.add_parser("groundtruth", help="write the per-pixel ground truth of a scene's "
-                       "catadioptric sensor (viewing rays, mirror hits, depth, mask) as a "
-                       "multi-layer EXR")
-    g.add_argument("scene", help="Mitsuba XML scene whose first sensor is 'catadioptric'")
+    g = command("groundtruth", help="write the per-pixel ground truth of a scene's "
+                "catadioptric sensor (viewing rays, mirror hits, depth, mask) as a "
+                "multi-layer EXR")
+    g.add_argument("scene", help="Mitsuba XML scene with a 'catadioptric' sensor")
     g.add_argument("-o", "--output", required=True, help="output .exr")
     _add_scene_options(g)
 
-    a = sub.add_parser("animate", help="render a catadioptric rig moved along interpolated "
-                       "key poses, with TUM ground truth and the camera model")
+    a = command("animate", help="render a catadioptric rig moved along interpolated "
+                "key poses, with TUM ground truth and the camera model")
     a.add_argument("scene", help="Mitsuba XML scene whose first sensor is a 'catadioptric' rig")
     a.add_argument("-o", "--out", required=True, help="output folder for the frames, "
                    "groundtruth.txt and camera.json")
-    a.add_argument("--keys", help="key poses: JSON or TUM trajectory (default: a built-in demo)")
+    a.add_argument("--keys", help="key poses: a JSON key file or a TUM trajectory (default: a "
+                   "built-in demo; see scenes/keys_example.json)")
     a.add_argument("--scheme", choices=SCHEMES, help="interpolation scheme (default: the keys "
                    "file's, else bezier)")
     a.add_argument("--frames", type=_positive_int, default=24, help="number of frames (default 24)")
-    _add_render_options(a)
+    _add_render_options(a, sensor=False)
 
-    f = sub.add_parser("deform", help="render the mesh-deformation demos (§3.5) to PNG")
+    f = command("deform", help="render the mesh-deformation demos (paper section 3.5) to PNG")
     f.add_argument("--out", default="renders", help="output folder (default: renders)")
     f.add_argument("--spp", type=_positive_int, default=32, help="samples per pixel (default 32)")
     f.add_argument("--resolution", type=_resolution, default=(480, 400), metavar="WxH",
                    help="size of each panel (default 480x400)")
-    f.add_argument("--variant", default=DEFAULT_VARIANT)
-    f.add_argument("--quiet", action="store_true", help="no progress output")
+    f.add_argument("-m", "--mode", "--variant", dest="variant", default=DEFAULT_VARIANT,
+                   metavar="VARIANT", help=f"Mitsuba variant (default: {DEFAULT_VARIANT})")
+    f.add_argument("-t", "--threads", type=_positive_int, default=None, metavar="N",
+                   help="number of rendering threads (default: all cores)")
+    f.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     return ap
 
 
 def _check_render_outputs(path, what="output"):
-    """The files of a render at ``path`` (an .exr): checked before the work."""
-    out = check_output_file(path, what, suffixes=[".exr"])
-    for suffix in outputs.OUTPUT_SUFFIXES[1:]:
-        check_output_file(out.with_name(out.stem + suffix), what)
+    """The files of a render at ``path`` (an image :data:`~raycga.rendering.outputs.IMAGE_SUFFIXES`):
+    checked before the work."""
+    out = check_output_file(path, what, suffixes=outputs.IMAGE_SUFFIXES)
+    for p in outputs.render_paths(out)[1:]:
+        check_output_file(p, what)
     return out
 
 
-def _scene(args):
-    """The command's scene, loaded in ``--variant``."""
+def _scene(args, progress=None, scene=None):
+    """The command's scene (``scene`` or ``args.scene``), loaded in ``--mode``."""
     R.set_variant(args.variant)
-    return R.load_scene(args.scene, args.resolution, **_scene_params(args.params))
+    if getattr(args, "threads", None):
+        R.set_thread_count(args.threads)
+    path = args.scene if scene is None else scene
+    if progress is not None:
+        progress.stage(f"loading {path} ({args.variant})")
+    return R.load_scene(path, args.resolution, sensor_index=getattr(args, "sensor", 0),
+                        **_scene_params(args.params))
+
+
+def _render_targets(args) -> list[tuple[Path, Path]]:
+    """(scene, output) pairs of ``raycga render``, checked before any work."""
+    scenes = [Path(s) for s in args.scenes]
+    out = Path(args.output) if args.output else None
+    if len(scenes) > 1 or (out is not None and out.suffix == "" and not out.is_file()):
+        if out is not None:
+            check_output_dir(out, "-o")
+        folder = out
+        targets = [(s, (folder if folder is not None else s.parent) / f"{s.stem}.exr")
+                   for s in scenes]
+        names = [t.name for _, t in targets]
+        if len(set(names)) < len(names) and folder is not None:
+            raise UsageError("several scenes of the same name would be written to one folder "
+                             f"'{folder}': render them one at a time")
+    else:
+        targets = [(scenes[0], out if out is not None else scenes[0].with_suffix(".exr"))]
+    for _, t in targets:
+        _check_render_outputs(t)
+    return targets
 
 
 def cmd_render(args) -> int:
-    out = _check_render_outputs(args.output)
-    scene = _scene(args)
-    try:
-        cam = S.rig(scene)            # before the render: a rig that cannot be modelled fails now
-    except SceneError:
-        cam = False                   # not a catadioptric rig: no camera model
-    img = R.render_image(scene, spp=args.spp, progress=not args.quiet)
-    paths = outputs.write_render(scene, img, out, camera=cam)
-    print(f"wrote {out} and {out.with_suffix('.png')} ({img.pixels.shape[1]}x"
-          f"{img.pixels.shape[0]}, {img.spp} spp)")
-    if len(paths) > 2:
-        print(f"wrote {paths[2]} (the rig's unified camera model, cv2.omnidir convention)")
+    prog = Progress(not args.quiet)
+    for scene_path, out in _render_targets(args):
+        scene = _scene(args, prog, scene_path)
+        try:
+            cam = S.rig(scene, args.sensor)   # before the render: a rig that cannot be modelled fails now
+        except SceneError:
+            cam = False                   # not a catadioptric rig: no camera model
+        img = R.render_image(scene, spp=args.spp, progress=prog, sensor_index=args.sensor)
+        prog.stage(f"writing {out}")
+        paths = outputs.write_render(scene, img, out, camera=cam, sensor_index=args.sensor)
+        print(f"wrote {', '.join(str(p) for p in paths)} ({img.pixels.shape[1]}x"
+              f"{img.pixels.shape[0]}, {img.spp} spp)")
     return EXIT_OK
 
 
 def cmd_validate(args) -> int:
     if args.save:
+        check_output_file(args.save, "--save", suffixes=[".exr"])
         _check_render_outputs(args.save, "--save")
     if args.json:
         check_output_file(args.json, "--json")
     tol = dict(centre_px=args.tol_centre, radius_px=args.tol_radius, mean_signed_px=args.tol_mean,
                shape_px=args.tol_shape)
     with OutputSet() as files:        # --save and --json land together, at the end
+        if args.threads:
+            R.set_variant(args.variant)
+            R.set_thread_count(args.threads)
         run = validate_scene(args.scene, exr=args.exr, spp=args.spp, resolution=args.resolution,
                              variant=args.variant, params=_scene_params(args.params),
                              tolerances=tol, max_radius=args.max_radius, save=args.save,
-                             progress=not args.quiet, max_se_fraction=args.max_se_fraction,
-                             out=files)
+                             progress=Progress(not args.quiet),
+                             max_se_fraction=args.max_se_fraction, out=files,
+                             sensor_index=args.sensor)
         if args.json:
             text = json.dumps(run.to_dict(scene=str(args.scene)), indent=2)
             files.add(args.json, lambda tmp: Path(tmp).write_text(text))
@@ -230,12 +317,18 @@ def cmd_plugin_dir(args) -> int:
 
 def cmd_demo(args) -> int:
     check_output_dir(args.out)
+    if args.threads:
+        R.set_variant(args.variant)
+        R.set_thread_count(args.threads)
     return run_demo(out=Path(args.out), scenes=args.scenes, spp=args.spp,
                     resolution=args.resolution, variant=args.variant)
 
 
 def cmd_animate(args) -> int:
     check_output_dir(args.out)
+    if args.threads:
+        R.set_variant(args.variant)
+        R.set_thread_count(args.threads)
     model = render_trajectory(args.scene, args.out, keys=args.keys, scheme=args.scheme,
                               frames=args.frames, spp=args.spp, resolution=args.resolution,
                               variant=args.variant, params=_scene_params(args.params),
@@ -247,7 +340,7 @@ def cmd_animate(args) -> int:
 
 def cmd_groundtruth(args) -> int:
     out = check_output_file(args.output, "output", suffixes=[".exr"])
-    gt = write_groundtruth(_scene(args), out)
+    gt = write_groundtruth(_scene(args, Progress()), out, sensor_index=args.sensor)
     print(f"wrote {out}: {gt['mask'].shape[1]}x{gt['mask'].shape[0]}, "
           f"{int(gt['mask'].sum())} mirror pixels")
     return EXIT_OK
@@ -255,6 +348,9 @@ def cmd_groundtruth(args) -> int:
 
 def cmd_deform(args) -> int:
     check_output_dir(args.out)
+    if args.threads:
+        R.set_variant(args.variant)
+        R.set_thread_count(args.threads)
     paths = render_demo(out=Path(args.out), spp=args.spp, resolution=args.resolution,
                         variant=args.variant, progress=not args.quiet)
     print("wrote " + ", ".join(str(p) for p in paths))
@@ -268,9 +364,12 @@ COMMANDS = {"render": cmd_render, "validate": cmd_validate, "demo": cmd_demo,
 
 def main(argv=None) -> int:
     """Run one command; returns its exit status (:mod:`raycga.errors`)."""
-    args = build_parser().parse_args(argv)
+    ap = build_parser()
+    args, extra = ap.parse_known_args(argv)
+    if extra:                   # a bad flag: the usage of the command it was given to
+        ap._commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     try:
-        with signals_as_interrupts():
+        with signals_as_interrupts(f"raycga {args.command}"):
             return COMMANDS[args.command](args)
     except (Interrupted, KeyboardInterrupt) as e:
         print(f"raycga {args.command}: interrupted", file=sys.stderr)

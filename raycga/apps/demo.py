@@ -41,6 +41,7 @@ import json
 import time
 from pathlib import Path
 
+from .. import _installed_package
 from ..atomic import OutputSet, write_text
 from ..errors import EXIT_FAILED, EXIT_OK, UsageError
 from ..validation.run import validate_scene
@@ -66,11 +67,18 @@ RUNS = [
 
 
 def default_scenes_dir() -> Path:
-    here = Path(__file__).resolve().parents[2] / "scenes"
-    if not (here / "lines_exact.xml").is_file():
-        raise UsageError(f"demo scenes not found in {here}: run from a raycga checkout "
-                         "or pass --scenes")
-    return here
+    """The demo scenes: the checkout's ``scenes/``, else the copy installed with
+    the package (``pip install .`` puts them in ``raycga/scenes``)."""
+    here = Path(__file__).resolve().parents[1]
+    candidates = [here.parent / "scenes", here / "scenes"]
+    installed = _installed_package()
+    if installed is not None:
+        candidates.append(installed / "scenes")
+    for c in candidates:
+        if (c / "lines_exact.xml").is_file():
+            return c
+    raise UsageError("demo scenes not found (looked in "
+                     + ", ".join(str(c) for c in candidates) + "); pass --scenes")
 
 
 def run_demo(out: Path, scenes=None, spp: int = 256, resolution=(1024, 1024),

@@ -182,10 +182,11 @@ def traced_rig_from_sensor_params(params, resolution):
         raise SceneError(f"catadioptric sensor: {e}") from e
 
 
-def camera_from_pinhole(alpha, ell, K_pin, R_pin, position, resolution, theta_min, theta_max,
-                        world_from_local=None, *, rtol=1e-6, atol=1e-6):
+def camera_from_pinhole(eccentricity, semi_latus_rectum, K_pin, R_pin, position, resolution,
+                        theta_min, theta_max, world_from_local=None, *, rtol=1e-6, atol=1e-6):
     """Unified camera of a pinhole (any intrinsics, orientation and position,
-    in the mirror-local frame) looking at a conic mirror, or
+    in the mirror-local frame) looking at a conic mirror of ``eccentricity``
+    ``alpha`` and ``semi_latus_rectum`` ``ell`` (the plugins' parameters), or
     :class:`~raycga.errors.SceneError`.
 
     Central only when the pinhole is at the second focus of an ellipsoid or a
@@ -205,7 +206,7 @@ def camera_from_pinhole(alpha, ell, K_pin, R_pin, position, resolution, theta_mi
     ...
     raycga.errors.NonCentralError: a spherical mirror (eccentricity 0) has no single viewpoint: non-central, no unified camera model
     """
-    alpha, ell = float(alpha), float(ell)
+    alpha, ell = float(eccentricity), float(semi_latus_rectum)
     if alpha == 0.0:
         raise NonCentralError("a spherical mirror (eccentricity 0) has no single viewpoint: "
                               "non-central, no unified camera model")

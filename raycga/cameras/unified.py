@@ -125,13 +125,13 @@ is a straight line through the principal point: degenerate.
 
 Examples
 --------
->>> cam = UnifiedCamera.hyper(alpha=1.5, ell=1.0, resolution=(640, 480), f=800.0,
-...                                theta_min=60.0)
+>>> cam = UnifiedCamera.hyper(eccentricity=1.5, semi_latus_rectum=1.0, resolution=(640, 480),
+...                           f=800.0, theta_min=60.0)
 >>> round(cam.xi, 12), round(cam.gamma, 6)
 (0.923076923077, 307.692308)
->>> px, vis = cam.project([[2.0, 0.0, -1.0]])
->>> bool(vis[0]), bool(np.allclose(cam.pixel_to_direction(px), [2, 0, -1] / np.sqrt(5)))
-(True, True)
+>>> px, vis = cam.project([2.0, 0.0, -1.0])          # (..., 3) -> (..., 2), like numpy
+>>> px.shape, bool(vis), bool(np.allclose(cam.pixel_to_direction(px), [2, 0, -1] / np.sqrt(5)))
+((2,), True, True)
 """
 
 from __future__ import annotations
@@ -175,11 +175,12 @@ class UnifiedCamera(MirrorFrame):
         ``(W, H)``.
     theta_min, theta_max : float
         Visible viewing directions, degrees from local ``+z``.
-    alpha, ell : float, optional
-        The mirror (eccentricity, semi-latus rectum, local units), for the
-        mirror points of :meth:`pixel_to_ray` and the occlusion test of
-        :meth:`project`; ``None``: no mirror surface (every point in the
-        visible range is seen).
+    eccentricity, semi_latus_rectum : float, optional
+        The mirror (the plugins' parameters: eccentricity ``alpha``,
+        semi-latus rectum ``ell`` in local units; the attributes :attr:`alpha`
+        and :attr:`ell` are their short names), for the mirror points of
+        :meth:`pixel_to_ray` and the occlusion test of :meth:`project`;
+        ``None``: no mirror surface (every point in the visible range is seen).
     mirror_side : {+1, -1}
         ``+1`` if the mirror point lies along the viewing direction (convex
         rigs: para-, hyper-catadioptric), ``-1`` if opposite (ellipsoid: the
@@ -190,7 +191,8 @@ class UnifiedCamera(MirrorFrame):
 
     Examples
     --------
-    >>> cam = UnifiedCamera.para(ell=1.0, width=4.0, resolution=(200, 200), theta_min=30.0)
+    >>> cam = UnifiedCamera.para(semi_latus_rectum=1.0, width=4.0, resolution=(200, 200),
+    ...                         theta_min=30.0)
     >>> cam.K
     array([[ 50.,   0., 100.],
            [  0., -50., 100.],
@@ -206,8 +208,8 @@ class UnifiedCamera(MirrorFrame):
     resolution: tuple = (512, 512)
     theta_min: float = 0.0
     theta_max: float = 180.0
-    alpha: float | None = None
-    ell: float | None = None
+    eccentricity: float | None = None
+    semi_latus_rectum: float | None = None
     mirror_side: int = 1
     rig: str = ""
 
@@ -237,21 +239,24 @@ class UnifiedCamera(MirrorFrame):
             raise ValueError("need 0 <= theta_min < theta_max <= 180 (degrees)")
         if self.mirror_side not in (1, -1):
             raise ValueError("mirror_side must be +1 or -1")
-        if (self.alpha is None) != (self.ell is None):
-            raise ValueError("give both alpha and ell, or neither")
-        if self.alpha is not None:
-            self.alpha, self.ell = float(self.alpha), float(self.ell)
-            if not (self.alpha >= 0 and self.ell > 0):
-                raise ValueError("need alpha >= 0 and ell > 0")
+        if (self.eccentricity is None) != (self.semi_latus_rectum is None):
+            raise ValueError("give both eccentricity and semi_latus_rectum, or neither")
+        if self.eccentricity is not None:
+            self.eccentricity = float(self.eccentricity)
+            self.semi_latus_rectum = float(self.semi_latus_rectum)
+            if not (self.eccentricity >= 0 and self.semi_latus_rectum > 0):
+                raise ValueError("need eccentricity >= 0 and semi_latus_rectum > 0")
         self._Kinv = np.linalg.inv(K)
         self._init_frame()
 
     # ------------------------------------------------------------------ constructors
     @classmethod
-    def para(cls, ell, width, resolution, theta_min=45.0, theta_max=180.0, world_from_local=None):
+    def para(cls, semi_latus_rectum, width, resolution, theta_min=45.0, theta_max=180.0,
+             world_from_local=None):
         """Para-catadioptric rig (``xi = 1``): orthographic camera, paraboloid.
 
-        ``width`` is the orthographic image width in local units (the
+        ``semi_latus_rectum`` is the paraboloid's ``ell`` (local units),
+        ``width`` the orthographic image width in local units (the
         ``catadioptric`` sensor's ``width``; the rim's diameter ``2 ell
         cot(theta_min / 2)`` makes the mirror fill the image width), the image
         centre lies on the axis; ``gamma = (W / width) ell`` (see the module
@@ -262,19 +267,21 @@ class UnifiedCamera(MirrorFrame):
         UnifiedCamera
         """
         W, H = int(resolution[0]), int(resolution[1])
+        ell = float(semi_latus_rectum)
         if not (ell > 0 and width > 0):
-            raise ValueError("need ell > 0 and width > 0")
-        g = W / float(width) * float(ell)
+            raise ValueError(f"need semi_latus_rectum > 0 and width > 0 (got {ell}, {width})")
+        g = W / float(width) * ell
         K = np.array([[g, 0.0, W / 2.0], [0.0, -g, H / 2.0], [0.0, 0.0, 1.0]])
         return cls(K, 1.0, _RX_PI.copy(), local_from(world_from_local), (W, H), theta_min, theta_max,
-                   1.0, float(ell), 1, "para")
+                   1.0, ell, 1, "para")
 
     @classmethod
-    def para_from_plane_map(cls, ell, A, resolution, theta_min=45.0, theta_max=180.0,
-                            local_from_world=None):
+    def para_from_plane_map(cls, semi_latus_rectum, pixel_from_plane, resolution, theta_min=45.0,
+                            theta_max=180.0, local_from_world=None):
         """Para-catadioptric rig whose orthographic camera maps the local plane
-        point ``(x, y, 1)`` to the pixel ``A (x, y, 1)`` (``A`` a 2x3 similarity:
-        uniform scale, rotation, possibly a flip).
+        point ``(x, y, 1)`` to the pixel ``A (x, y, 1)`` (``A = pixel_from_plane``
+        a 2x3 similarity: uniform scale, rotation, possibly a flip; the
+        ``pixel_from_plane`` of ``raycga animate``'s ``camera.json``).
 
         The pixel map is ``A_L ell (d_x, d_y) / (1 - d_z) + a`` with ``A_L = s
         Q`` (``Q`` orthogonal).  With ``R = [[P, 0], [0, -1]]`` (``det P =
@@ -292,13 +299,15 @@ class UnifiedCamera(MirrorFrame):
         >>> cam.direction_to_pixel([1.0, 0.0, 0.0])    # the plane point (ell, 0)
         array([96., 64.])
         """
-        A = np.asarray(A, dtype=np.float64).reshape(2, 3)
+        A = np.asarray(pixel_from_plane, dtype=np.float64).reshape(2, 3)
         L = A[:, :2]
         s2 = abs(np.linalg.det(L))
         s = math.sqrt(s2)
         if not (s2 > 0 and np.allclose(L.T @ L, s2 * np.eye(2), rtol=1e-9, atol=1e-12 * s2)):
-            raise ValueError("A must be a similarity (uniform scale, rotation/flip)")
-        ell = float(ell)
+            raise ValueError("pixel_from_plane must be a similarity (uniform scale, rotation/flip)")
+        ell = float(semi_latus_rectum)
+        if not ell > 0:
+            raise ValueError(f"need semi_latus_rectum > 0 (got {ell})")
         Q = L / s
         if np.linalg.det(Q) > 0:
             P = np.diag([1.0, -1.0]) @ Q
@@ -337,14 +346,15 @@ class UnifiedCamera(MirrorFrame):
         return f
 
     @classmethod
-    def from_pinhole(cls, alpha, ell, K_pin, R_pin, resolution, theta_min=None, theta_max=180.0,
-                     world_from_local=None, atol=1e-9):
+    def from_pinhole(cls, eccentricity, semi_latus_rectum, K_pin, R_pin, resolution, theta_min=None,
+                     theta_max=180.0, world_from_local=None, atol=1e-9):
         """Pinhole with any intrinsics at the second focus, optical axis on the mirror axis.
 
         Parameters
         ----------
-        alpha, ell : float
-            Eccentricity (``0 < alpha < 1`` or ``alpha > 1``) and semi-latus rectum.
+        eccentricity, semi_latus_rectum : float
+            The mirror's eccentricity ``alpha`` (``0 < alpha < 1`` or ``alpha > 1``)
+            and semi-latus rectum ``ell`` (local units), as the plugins name them.
         K_pin : array_like (3, 3)
             The pinhole's intrinsics (continuous pixels): pixel ``= K_pin (q_x
             / q_z, q_y / q_z, 1)`` for ``q`` in its camera frame.
@@ -354,7 +364,7 @@ class UnifiedCamera(MirrorFrame):
             ``atol``): a tilted pinhole at ``F2`` is central too, but the
             cv2.omnidir model (a camera on the mirror axis) cannot express it.
         resolution, theta_min, theta_max, world_from_local
-            As for :meth:`hyperbolic` (``theta_*`` describe the mirror patch).
+            As for :meth:`hyper` (``theta_*`` describe the mirror patch).
 
         Notes
         -----
@@ -379,10 +389,11 @@ class UnifiedCamera(MirrorFrame):
         -------
         UnifiedCamera
         """
-        alpha, ell = float(alpha), float(ell)
+        alpha, ell = float(eccentricity), float(semi_latus_rectum)
         if not (alpha > 0 and alpha != 1.0 and ell > 0):
-            raise ValueError("a pinhole rig needs 0 < alpha != 1 and ell > 0 (alpha = 1: use the "
-                             "orthographic camera, para(); alpha = 0: no single viewpoint)")
+            raise ValueError("a pinhole rig needs 0 < eccentricity != 1 and semi_latus_rectum > 0 "
+                             "(eccentricity 1: use the orthographic camera, para(); 0: no single "
+                             "viewpoint)")
         K_pin = np.asarray(K_pin, dtype=np.float64)
         R_pin = np.asarray(R_pin, dtype=np.float64)
         if R_pin.shape != (3, 3) or not np.allclose(R_pin @ R_pin.T, np.eye(3), atol=1e-9) \
@@ -432,16 +443,16 @@ class UnifiedCamera(MirrorFrame):
                    view[0], view[1], alpha, ell, int(sigma), "hyper" if sigma > 0 else "ellipsoidal")
 
     @classmethod
-    def hyper(cls, alpha, ell, resolution, f=None, *, fov=None, principal_point=None,
-                   theta_min=None, theta_max=180.0, world_from_local=None):
+    def hyper(cls, eccentricity, semi_latus_rectum, resolution, f=None, *, fov=None,
+              principal_point=None, theta_min=None, theta_max=180.0, world_from_local=None):
         """Hyper-catadioptric rig: pinhole at ``F2`` (``-z`` side) looking along ``+z``.
 
         Parameters
         ----------
-        alpha : float
-            Eccentricity, ``> 1``.
-        ell : float
-            Semi-latus rectum (local units).
+        eccentricity : float
+            ``alpha > 1`` (the plugins' ``eccentricity``).
+        semi_latus_rectum : float
+            ``ell`` (local units; the plugins' ``semi_latus_rectum``).
         resolution : (int, int)
         f : float, optional
             Focal length in pixels (or give ``fov``, the full horizontal field
@@ -461,24 +472,25 @@ class UnifiedCamera(MirrorFrame):
             ``xi = 2 alpha / (1 + alpha**2)``, ``gamma = f (alpha**2 - 1) /
             (alpha**2 + 1)``, ``cam_from_local = R_x(pi)``, ``fy = -gamma``.
         """
-        alpha, ell = float(alpha), float(ell)
+        alpha, ell = float(eccentricity), float(semi_latus_rectum)
         if not (alpha > 1.0 and ell > 0):
-            raise ValueError(f"a hyperboloid needs alpha > 1 and ell > 0 (got {alpha}, {ell})")
+            raise ValueError(f"a hyperboloid needs eccentricity > 1 and semi_latus_rectum > 0 "
+                             f"(got {alpha}, {ell})")
         W, H = int(resolution[0]), int(resolution[1])
         K_pin = cls._pinhole_K((W, H), f, fov, principal_point)
         return cls.from_pinhole(alpha, ell, K_pin, np.eye(3), (W, H), theta_min, theta_max,
                                 world_from_local)
 
     @classmethod
-    def ellipsoidal(cls, alpha, ell, resolution, f=None, *, fov=None, principal_point=None,
-                    theta_min=90.0, theta_max=180.0, world_from_local=None):
+    def ellipsoidal(cls, eccentricity, semi_latus_rectum, resolution, f=None, *, fov=None,
+                    principal_point=None, theta_min=90.0, theta_max=180.0, world_from_local=None):
         """Ellipsoidal rig: pinhole at ``F2`` (``+z`` side) looking along ``-z``.
 
         ``theta_min, theta_max`` describe the *mirror patch* (degrees, as seen
         from ``F1``, like the shape's parameters); the visible viewing
         directions are ``[180 - theta_max, 180 - theta_min]``.  Image column
-        ``u`` grows along local ``+x``, row ``v`` along ``-y``.  Other
-        parameters as for :meth:`hyperbolic`.
+        ``u`` grows along local ``+x``, row ``v`` along ``-y``.  ``eccentricity``
+        is ``0 < alpha < 1``; other parameters as for :meth:`hyper`.
 
         Returns
         -------
@@ -495,15 +507,27 @@ class UnifiedCamera(MirrorFrame):
         >>> cam.direction_to_pixel([0.0, 0.0, 1.0])      # straight up: principal point
         array([150., 150.])
         """
-        alpha, ell = float(alpha), float(ell)
+        alpha, ell = float(eccentricity), float(semi_latus_rectum)
         if not (0.0 < alpha < 1.0 and ell > 0):
-            raise ValueError(f"an ellipsoid needs 0 < alpha < 1 and ell > 0 (got {alpha}, {ell})")
+            raise ValueError(f"an ellipsoid needs 0 < eccentricity < 1 and semi_latus_rectum > 0 "
+                             f"(got {alpha}, {ell})")
         W, H = int(resolution[0]), int(resolution[1])
         K_pin = cls._pinhole_K((W, H), f, fov, principal_point)
         return cls.from_pinhole(alpha, ell, K_pin, np.diag([1.0, -1.0, -1.0]), (W, H),
                                 theta_min, theta_max, world_from_local)
 
     # ------------------------------------------------------------------ properties
+    @property
+    def alpha(self):
+        """The mirror's eccentricity (short name of :attr:`eccentricity`; ``None``: no mirror)."""
+        return self.eccentricity
+
+    @property
+    def ell(self):
+        """The mirror's semi-latus rectum, local units (short name of
+        :attr:`semi_latus_rectum`; ``None``: no mirror)."""
+        return self.semi_latus_rectum
+
     @property
     def gamma(self):
         """Generalised focal length ``|fx|`` (pixels)."""
@@ -555,13 +579,14 @@ class UnifiedCamera(MirrorFrame):
         un = u / np.linalg.norm(u, axis=-1, keepdims=True)
         if self.alpha is None:
             return np.zeros(un.shape[:-1])
-        return self.ell * polar_radius(self.mirror_side * un[..., 2], 0.0, self.alpha)[0]
+        r = polar_radius(self.mirror_side * un[..., 2], 0.0, self.alpha)[0]
+        return np.asarray(self.ell * r, dtype=np.float64)
 
     def mirror_point(self, u):
         """Mirror point (local) of viewing direction(s) ``u``."""
         u = np.asarray(u, dtype=np.float64)
         un = u / np.linalg.norm(u, axis=-1, keepdims=True)
-        return (self.mirror_side * self.mirror_distance(un))[..., None] * un
+        return (self.mirror_side * np.asarray(self.mirror_distance(un)))[..., None] * un
 
     def depth_ok(self, u, s, margin=0.0):
         """Whether points at distance ``s`` from ``F1`` along viewing
@@ -701,12 +726,17 @@ class UnifiedCamera(MirrorFrame):
 
     # ------------------------------------------------------------------ projection
     def project(self, points_world):
-        """Project world points to continuous pixels.
+        """Project world points to continuous pixels; broadcasts like numpy.
+
+        Parameters
+        ----------
+        points_world : array_like, shape (..., 3)
 
         Returns
         -------
-        px : ndarray, shape (N, 2)
-        visible : ndarray of bool, shape (N,)
+        px : ndarray, shape (..., 2)
+            Continuous pixels (``nan`` outside the model's domain).
+        visible : ndarray of bool, shape (...)
             In the visible range, not hidden by the mirror, inside the image.
 
         Examples
@@ -715,12 +745,17 @@ class UnifiedCamera(MirrorFrame):
         >>> cam.project([[0.0, 0.0, -3.0], [0.0, 0.0, -0.2]])   # the second is inside the mirror
         (array([[50., 50.],
                [50., 50.]]), array([ True, False]))
+        >>> px, vis = cam.project(np.zeros((2, 5, 3)) + [1.0, 0.0, -3.0])
+        >>> px.shape, vis.shape, cam.project([1.0, 0.0, -3.0])[0].shape
+        ((2, 5, 2), (2, 5), (2,))
         """
-        P = np.atleast_2d(np.asarray(points_world, dtype=np.float64))
+        P = np.asarray(points_world, dtype=np.float64)
+        if P.ndim == 0 or P.shape[-1] != 3:
+            raise ValueError(f"points_world must have shape (..., 3) (got {P.shape})")
         Pl = self.points_to_local(P)
         dist = np.linalg.norm(Pl, axis=-1)
         with np.errstate(divide="ignore", invalid="ignore"):
-            u = Pl / dist[:, None]
+            u = Pl / dist[..., None]
         px = self.direction_to_pixel(u)
         fin = np.all(np.isfinite(px), axis=-1)
         with np.errstate(invalid="ignore"):
@@ -728,12 +763,22 @@ class UnifiedCamera(MirrorFrame):
         return px, vis
 
     def pixel_to_ray(self, px, return_mask=False):
-        """Viewing ray of continuous pixel(s): origin on the mirror (world) and
-        unit direction (world); ``mask`` (optional): direction in the visible range.
+        """Viewing ray of continuous pixel(s) ``(..., 2)``: origin on the mirror
+        (world) and unit direction (world), each ``(..., 3)``; ``mask``
+        (optional, ``(...)``): direction in the visible range.
 
         Without a mirror (``alpha is None``) the origin is the viewpoint.
+
+        Examples
+        --------
+        >>> cam = UnifiedCamera.para(1.0, 4.0, (100, 100))
+        >>> o, d, m = cam.pixel_to_ray([75.0, 50.0], return_mask=True)   # theta = 90 deg
+        >>> o, d, bool(m)
+        (array([1., 0., 0.]), array([1., 0., 0.]), True)
         """
-        px = np.atleast_2d(np.asarray(px, dtype=np.float64))
+        px = np.asarray(px, dtype=np.float64)
+        if px.ndim == 0 or px.shape[-1] != 2:
+            raise ValueError(f"px must have shape (..., 2) (got {px.shape})")
         o, d, mask = self.local_rays(px)
         out = (self.points_to_world(o), self.directions_to_world(d))
         return out + (mask,) if return_mask else out

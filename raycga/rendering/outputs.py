@@ -1,7 +1,9 @@
 """The files of a render, written all or nothing: the EXR (every channel of the
 film, with its own channel names: AOVs become layers), its PNG preview (the
 colour channels, with alpha if the film has it) and, for a central
-catadioptric rig, its camera model (``.omnidir.json``).
+catadioptric rig, its camera files (:func:`raycga.cameras.camera_files`: the
+cv2.omnidir JSON ``.omnidir.json``, the OpenCV FileStorage ``.opencv.yaml`` and
+the Kalibr camchain ``.kalibr.yaml``).
 
 The files are computed first, staged beside their paths and renamed into place
 together (:class:`raycga.atomic.OutputSet`), so that a failure never leaves a
@@ -18,17 +20,36 @@ import numpy as np
 
 from .. import __version__
 from ..atomic import OutputSet, atomic_write
-from ..cameras import UnifiedCamera
+from ..cameras import UnifiedCamera, camera_file_paths, camera_files
 from ..cameras.opencv import sidecar_path, to_opencv
-from ..errors import RenderError, SceneError
+from ..errors import OutputError, RenderError, SceneError
 from .render import Image
 from .scene import camera as scene_camera
 
-__all__ = ["write_exr", "write_png", "read_exr", "write_render", "render_sidecar",
-           "write_render_sidecar", "exr_bitmap", "png_bitmap", "OUTPUT_SUFFIXES"]
+__all__ = ["write_exr", "write_png", "read_exr", "write_render", "render_camera", "render_sidecar",
+           "write_render_sidecar", "exr_bitmap", "png_bitmap", "render_paths",
+           "OUTPUT_SUFFIXES", "IMAGE_SUFFIXES"]
 
 #: What ``write_render`` writes beside ``path`` (an .exr).
-OUTPUT_SUFFIXES = (".exr", ".png", ".omnidir.json")
+OUTPUT_SUFFIXES = (".exr", ".png", ".omnidir.json", ".opencv.yaml", ".kalibr.yaml")
+
+#: The image formats ``write_render`` writes: OpenEXR (every channel, with a PNG
+#: preview beside it) or one tonemapped 8-bit picture.
+IMAGE_SUFFIXES = (".exr", ".png", ".jpg", ".jpeg")
+
+
+def render_paths(path: str | os.PathLike) -> list[Path]:
+    """The files :func:`write_render` may write for ``path``: the image (and,
+    for an EXR, its PNG preview) and the camera model.
+
+    >>> [p.name for p in render_paths("r/a.exr")]
+    ['a.exr', 'a.png', 'a.omnidir.json', 'a.opencv.yaml', 'a.kalibr.yaml']
+    >>> [p.name for p in render_paths("r/a.jpg")]
+    ['a.jpg', 'a.omnidir.json', 'a.opencv.yaml', 'a.kalibr.yaml']
+    """
+    path = Path(path)
+    images = [path, path.with_suffix(".png")] if path.suffix.lower() == ".exr" else [path]
+    return images + list(camera_file_paths(path).values())
 
 
 def _as_image(image) -> Image:
@@ -63,9 +84,10 @@ def exr_bitmap(image) -> "mi.Bitmap":
     return bmp
 
 
-def png_bitmap(image) -> "mi.Bitmap":
+def png_bitmap(image, alpha: bool = True) -> "mi.Bitmap":
     """The sRGB 8-bit preview of a render's colour channels (RGB, with alpha
-    if the film has it; luminance films stay grey; AOVs are left out)."""
+    if the film has it and ``alpha``; luminance films stay grey; AOVs are left
+    out)."""
     im = _as_image(image)
     colour = np.ascontiguousarray(np.clip(im.colour, 0.0, None), dtype=np.float32)
     src_fmt = im.colour_format
@@ -73,6 +95,8 @@ def png_bitmap(image) -> "mi.Bitmap":
         colour = np.ascontiguousarray(colour[..., :3])
         src_fmt = "RGB" if colour.shape[2] == 3 else "Y"
     target = {"XYZ": "RGB", "XYZA": "RGBA"}.get(src_fmt, src_fmt)
+    if not alpha:
+        target = {"RGBA": "RGB", "YA": "Y"}.get(target, target)
     bmp = mi.Bitmap(colour, getattr(mi.Bitmap.PixelFormat, src_fmt))
     return bmp.convert(getattr(mi.Bitmap.PixelFormat, target), mi.Struct.Type.UInt8,
                        srgb_gamma=True)
@@ -91,12 +115,11 @@ def write_png(image, path: str | os.PathLike) -> None:
     atomic_write(path, lambda tmp: png.write(tmp))
 
 
-def render_sidecar(scene, camera=None, sensor_index: int = 0) -> dict | None:
-    """The unified (cv2.omnidir) model of a loaded scene's rig as the dict
-    the ``.omnidir.json`` holds, or ``None`` when the scene is not a central
-    catadioptric rig (:class:`~raycga.errors.SceneError`: a non-central rig,
-    a plain camera).  ``camera`` is the rig's model if the caller has it
-    (:func:`raycga.rendering.scene.rig`)."""
+def render_camera(scene, camera=None, sensor_index: int = 0) -> UnifiedCamera | None:
+    """The unified (cv2.omnidir) model of a loaded scene's rig, or ``None``
+    when the scene is not a central catadioptric rig (:class:`~raycga.errors.SceneError`:
+    a non-central rig, a plain camera).  ``camera`` is the rig's model if the
+    caller has it (:func:`raycga.rendering.scene.rig`)."""
     cam = camera
     if cam is not None and not isinstance(cam, UnifiedCamera):
         return None                  # a non-central rig (TracedRig): no unified model
@@ -105,36 +128,55 @@ def render_sidecar(scene, camera=None, sensor_index: int = 0) -> dict | None:
             cam = scene_camera(scene, sensor_index)
         except SceneError:
             return None
-    return to_opencv(cam)
+    return cam
+
+
+def render_sidecar(scene, camera=None, sensor_index: int = 0) -> dict | None:
+    """The dict the ``.omnidir.json`` of the scene's rig holds
+    (:func:`render_camera`), or ``None``."""
+    cam = render_camera(scene, camera, sensor_index)
+    return None if cam is None else to_opencv(cam)
 
 
 def write_render(scene, image, path: str | os.PathLike, camera=None,
-                 out: OutputSet | None = None) -> list[Path]:
-    """Write a render as ``path`` (EXR, every channel of the film), its PNG
-    preview beside it and, for a central catadioptric rig, its unified camera
-    model (``.omnidir.json``, :func:`render_sidecar`, which takes ``camera``
-    if the caller has built it; ``False``: the scene has none): all or nothing (:class:`~raycga.atomic.OutputSet`;
+                 out: OutputSet | None = None, sensor_index: int = 0) -> list[Path]:
+    """Write a render as ``path``: an EXR (every channel of the film) with its
+    PNG preview beside it, or, for ``path`` ending in ``.png`` or ``.jpg``,
+    that tonemapped picture alone; and, for a central catadioptric rig, its
+    camera files (:func:`raycga.cameras.camera_files` of :func:`render_camera`,
+    which takes ``camera`` if the caller has built it; ``False``: the scene
+    has none; else the model of sensor ``sensor_index``): all or nothing (:class:`~raycga.atomic.OutputSet`;
     pass ``out`` to make them part of a larger set, committed by its owner).
     Everything is computed before the first file is staged.  Returns the
     paths written."""
     path = Path(path)
-    exr, png = exr_bitmap(image), png_bitmap(image)
-    side = None if camera is False else render_sidecar(scene, camera=camera)
+    kind = path.suffix.lower()
+    if kind not in IMAGE_SUFFIXES:
+        raise OutputError(f"output '{path}' must end in {', '.join(IMAGE_SUFFIXES)}")
+    images = {}
+    if kind == ".exr":
+        images[path] = exr_bitmap(image)
+        images[path.with_suffix(".png")] = png_bitmap(image)
+    else:
+        images[path] = png_bitmap(image, alpha=(kind == ".png"))
+    cam = None if camera is False else render_camera(scene, camera=camera,
+                                                     sensor_index=sensor_index)
+    files = {} if cam is None else camera_files(cam)
+    paths = camera_file_paths(path)
     own = out is None
     out = OutputSet() if own else out
     try:
-        out.add(path, lambda tmp: exr.write(tmp))
-        out.add(path.with_suffix(".png"), lambda tmp: png.write(tmp))
-        if side is not None:
-            out.add(sidecar_path(path),
-                    lambda tmp: Path(tmp).write_text(json.dumps(side, indent=2) + "\n"))
+        for p, bmp in images.items():
+            out.add(p, bmp.write)
+        for suffix, text in files.items():
+            out.add(paths[suffix], lambda tmp, text=text: Path(tmp).write_text(text))
         if own:
             out.commit()
     except BaseException:
         if own:
             out.discard()
         raise
-    return [path, path.with_suffix(".png")] + ([sidecar_path(path)] if side is not None else [])
+    return list(images) + [paths[suffix] for suffix in files]
 
 
 def read_exr(path: str | os.PathLike) -> np.ndarray:

@@ -9,19 +9,21 @@ import contextlib
 import math
 import os
 import sys
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import drjit as dr
 import mitsuba as mi
 import numpy as np
 
 from .. import PLUGINS, llvm_status, plugin_dir
 from ..atomic import checkpoint
 from ..errors import Interrupted, RenderError, UsageError
+from ..progress import Progress
 from ..resources import check_memory
 
-__all__ = ["DEFAULT_VARIANT", "MAX_SIDE", "set_variant", "parse_resolution", "load_scene",
+__all__ = ["DEFAULT_VARIANT", "MAX_SIDE", "set_variant", "set_thread_count",
+           "parse_resolution", "load_scene",
            "render", "render_image", "Image", "plan_passes", "estimate_render_memory"]
 
 DEFAULT_VARIANT = "llvm_ad_rgb"
@@ -49,6 +51,32 @@ def set_variant(variant: str) -> None:
     mi.set_variant(variant)
 
 
+_render_threads: list[int] = []         # set_thread_count's choice (empty: Dr.Jit's default)
+
+
+def set_thread_count(n: int | None) -> None:
+    """Render with ``n`` threads (the ``mitsuba`` program's ``-t``; ``None``:
+    all cores): the size of Dr.Jit's thread pool, which Mitsuba's scalar and
+    LLVM variants render with, while :func:`render_image` renders.  (Only
+    then: Mitsuba 3.9.1's OpenEXR writer deadlocks in a pool of one thread.)"""
+    if n is not None and int(n) <= 0:
+        raise UsageError(f"the number of threads must be positive (got {n})")
+    _render_threads[:] = [] if n is None else [int(n)]
+
+
+@contextlib.contextmanager
+def _rendering_threads():
+    if not _render_threads:
+        yield
+        return
+    old = dr.thread_count()
+    dr.set_thread_count(_render_threads[0])
+    try:
+        yield
+    finally:
+        dr.set_thread_count(old)
+
+
 def parse_resolution(text: str) -> tuple[int, int]:
     """'WxH' -> (W, H), both positive."""
     try:
@@ -60,10 +88,11 @@ def parse_resolution(text: str) -> tuple[int, int]:
     return w, h
 
 
-def load_scene(path: str | os.PathLike, resolution: tuple[int, int] | None = None, **params):
+def load_scene(path: str | os.PathLike, resolution: tuple[int, int] | None = None,
+               sensor_index: int = 0, **params):
     """Load a Mitsuba XML scene (raycga's plugins available); ``resolution``
-    resizes the first sensor's film.  Scene parameters (``$name``) go in
-    ``params`` (Mitsuba rejects parameters that the scene does not use)."""
+    resizes the film of sensor ``sensor_index``.  Scene parameters (``$name``)
+    go in ``params`` (Mitsuba rejects parameters that the scene does not use)."""
     path = Path(path)
     if path.is_dir():
         raise RenderError(f"scene '{path}' is a folder, not a scene file")
@@ -81,8 +110,9 @@ def load_scene(path: str | os.PathLike, resolution: tuple[int, int] | None = Non
         raise RenderError(f"cannot load scene '{path}': {msg}") from e
     if not scene.sensors():
         raise RenderError(f"scene '{path}' has no sensor")
+    _sensor(scene, sensor_index)
     if resolution is not None:
-        p = mi.traverse(scene.sensors()[0])
+        p = mi.traverse(scene.sensors()[sensor_index])
         p["film.size"] = list(resolution)
         p["film.crop_size"] = list(resolution)
         p["film.crop_offset"] = [0, 0]
@@ -115,6 +145,13 @@ class Image:
     def colour(self) -> np.ndarray:
         """The colour channels (H, W, base_channels)."""
         return self.pixels[..., : self.base_channels]
+
+    @property
+    def radiance(self) -> np.ndarray:
+        """The colour channels without alpha (H, W, 3 or 1): what the
+        validator and other measurements read."""
+        fmt = self.colour_format
+        return self.colour[..., :-1] if fmt in ("RGBA", "YA", "XYZA") else self.colour
 
     @property
     def colour_format(self) -> str:
@@ -218,9 +255,17 @@ def plan_passes(total: int, passes: int, rule=lambda n: n, min_passes: int = 1) 
     return best[1]
 
 
-def _film_channels(scene) -> int:
+def _sensor(scene, sensor_index: int):
+    sensors = scene.sensors()
+    if not 0 <= int(sensor_index) < len(sensors):
+        raise UsageError(f"sensor index {sensor_index}: the scene has {len(sensors)} sensor(s) "
+                         f"(0 to {len(sensors) - 1})")
+    return sensors[int(sensor_index)]
+
+
+def _film_channels(scene, sensor) -> int:
     """A count of the film's channels before rendering (colour and AOVs)."""
-    film = scene.sensors()[0].film()
+    film = sensor.film()
     aovs = scene.integrator().aov_names() if scene.integrator() is not None else []
     return int(film.base_channels_count()) + len(aovs) + (4 if aovs else 0)
 
@@ -234,13 +279,13 @@ def estimate_render_memory(width: int, height: int, channels: int) -> int:
     return int(width) * int(height) * (28 * int(channels) + 64)
 
 
-def _check_size(scene, total_spp: int) -> tuple[int, int, int]:
+def _check_size(scene, sensor, total_spp: int) -> tuple[int, int, int]:
     """Refuse a film Dr.Jit cannot hold or the machine cannot afford; returns
     ``(W, H, min_passes)``, the passes that keep each wavefront under Dr.Jit's
     array size."""
-    film = scene.sensors()[0].film()
+    film = sensor.film()
     W, H = (int(v) for v in film.crop_size())
-    C = _film_channels(scene)
+    C = _film_channels(scene, sensor)
     if W * H * (C + 2) > DRJIT_MAX_ARRAY:
         raise RenderError(f"a {W}x{H} film ({W * H / 1e6:.1f} Mpixel x {C + 2} values) is more "
                           f"than the {DRJIT_MAX_ARRAY + 1:.3g} values Dr.Jit can hold in one "
@@ -252,15 +297,16 @@ def _check_size(scene, total_spp: int) -> tuple[int, int, int]:
 
 
 def render(scene, spp: int | None = None, passes: int | None = None, seed: int = 0,
-           progress: bool = True) -> np.ndarray:
-    """Render the scene's first sensor; returns the image as float32 (H, W, C)
-    (:attr:`Image.pixels` of :func:`render_image`)."""
-    return render_image(scene, spp=spp, passes=passes, seed=seed, progress=progress).pixels
+           progress: bool | Progress = True, sensor_index: int = 0) -> np.ndarray:
+    """Render one of the scene's sensors (the first by default); returns the
+    image as float32 (H, W, C) (:attr:`Image.pixels` of :func:`render_image`)."""
+    return render_image(scene, spp=spp, passes=passes, seed=seed, progress=progress,
+                        sensor_index=sensor_index).pixels
 
 
 def render_image(scene, spp: int | None = None, passes: int | None = None, seed: int = 0,
-                 progress: bool = True) -> Image:
-    """Render the scene's first sensor in passes; returns an :class:`Image`.
+                 progress: bool | Progress = True, sensor_index: int = 0) -> Image:
+    """Render sensor ``sensor_index`` of the scene in passes; returns an :class:`Image`.
 
     ``spp`` overrides the sampler's sample count; the samples are split into
     ``passes`` renders with different seeds (default: one per 16 samples, at
@@ -273,12 +319,12 @@ def render_image(scene, spp: int | None = None, passes: int | None = None, seed:
     """
     if scene.integrator() is None:
         raise RenderError("the scene has no integrator (add e.g. <integrator type=\"path\"/>)")
-    sensor = scene.sensors()[0]
+    sensor = _sensor(scene, sensor_index)
     sampler = sensor.sampler()
     total = int(spp) if spp is not None else int(sampler.sample_count())
     if total <= 0:
         raise RenderError(f"spp must be a positive integer (got {total})")
-    W, H, min_passes = _check_size(scene, total)
+    W, H, min_passes = _check_size(scene, sensor, total)
     if passes is None:
         passes = max(1, min(16, total // 16))
     counts = plan_passes(total, passes, _sample_count_rule(sampler), min_passes)
@@ -288,12 +334,12 @@ def render_image(scene, spp: int | None = None, passes: int | None = None, seed:
                          f"in passes; rendering {done_total} spp ({len(counts)} x {counts[0]})\n")
     acc = None
     bmp = None
-    t0 = time.time()
-    try:
+    prog = progress if isinstance(progress, Progress) else Progress(bool(progress))
+    with prog.count(done_total, "spp", "rendering") as bar, _rendering_threads():
         for i, n in enumerate(counts):
             checkpoint()
             try:
-                mi.render(scene, spp=n, seed=seed * 65536 + i)
+                mi.render(scene, sensor=int(sensor_index), spp=n, seed=seed * 65536 + i)
                 bmp = sensor.film().bitmap()
                 img = np.array(bmp, dtype=np.float64)
             except Exception as e:      # Mitsuba reports render errors as plain exceptions
@@ -303,14 +349,7 @@ def render_image(scene, spp: int | None = None, passes: int | None = None, seed:
                 img = img[..., None]
             acc = img * n if acc is None else acc + img * n
             del img
-            if progress:
-                done = sum(counts[: i + 1])
-                sys.stderr.write(f"\r  rendering: {done}/{done_total} spp ({i + 1}/{len(counts)} "
-                                 f"passes, {time.time() - t0:.1f} s)")
-                sys.stderr.flush()
-    finally:
-        if progress:
-            sys.stderr.write("\n")
+            bar.update(n)
     acc /= done_total
     out = acc.astype(np.float32)
     del acc

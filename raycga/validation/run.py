@@ -42,7 +42,7 @@ class ValidationRun:
 
 def validate_scene(scene_path, *, exr=None, spp=None, resolution=None, variant="llvm_ad_rgb",
                    params=None, tolerances=None, max_radius=None, save=None, progress=True,
-                   max_se_fraction=None, out=None) -> ValidationRun:
+                   max_se_fraction=None, out=None, sensor_index: int = 0) -> ValidationRun:
     """Render (or read) a catadioptric scene and validate its line images (a
     central rig's against its analytic line images, a non-central one's
     against the curves of its lines' projected points).
@@ -56,9 +56,9 @@ def validate_scene(scene_path, *, exr=None, spp=None, resolution=None, variant="
     :class:`~raycga.atomic.OutputSet` ``out`` if given (its owner commits it).
     """
     R.set_variant(variant)
-    scene = R.load_scene(scene_path, resolution, **(params or {}))
+    scene = R.load_scene(scene_path, resolution, sensor_index=sensor_index, **(params or {}))
     try:
-        cam = S.rig(scene)
+        cam = S.rig(scene, sensor_index)
     except SceneError as e:
         raise SceneError(f"{scene_path}: {e}") from e
     lines = S.lines(scene)
@@ -70,11 +70,12 @@ def validate_scene(scene_path, *, exr=None, spp=None, resolution=None, variant="
             raise UsageError(f"image '{exr}' is {img.shape[1]}x{img.shape[0]} but the scene's "
                              f"film is {cam.resolution[0]}x{cam.resolution[1]}")
     else:
-        img = R.render_image(scene, spp=spp, progress=progress)
+        img = R.render_image(scene, spp=spp, progress=progress, sensor_index=sensor_index)
         if save:
-            outputs.write_render(scene, img, save, camera=cam, out=out)   # EXR, PNG, camera model
+            outputs.write_render(scene, img, save, camera=cam, out=out,   # EXR, PNG, camera model
+                                 sensor_index=sensor_index)
     tol = Tolerances(**(tolerances or {}))
-    pixels = img.pixels if isinstance(img, R.Image) else img
+    pixels = img.radiance if isinstance(img, R.Image) else img     # colour only: no AOVs, no alpha
     results = validate_line_images(pixels, cam, [(l.p0, l.p1, l.radius) for l in lines],
                                    max_radius_px=max_radius, tolerances=tol,
                                    max_se_fraction=max_se_fraction)

@@ -59,7 +59,8 @@ def sequence(tmp_path_factory):
 
 def test_sequence_files_and_ground_truth_format(sequence):
     names = sorted(p.name for p in sequence.iterdir())
-    frames = [f"frame_{k:04d}.{e}" for k in range(FRAMES) for e in ("exr", "png", "omnidir.json")]
+    frames = [f"frame_{k:04d}.{e}" for k in range(FRAMES) for e in ("exr", "png", "omnidir.json",
+                                                                    "opencv.yaml", "kalibr.yaml")]
     assert names == sorted(["camera.json", "groundtruth.txt"] + frames)
     t, c_, q = read_tum(sequence / "groundtruth.txt")
     np.testing.assert_allclose(t, np.linspace(0.0, 1.5, FRAMES), atol=1e-9)
@@ -256,8 +257,8 @@ def test_rerun_replaces_a_longer_earlier_sequence(tmp_path):
     (out / "notes.txt").write_text("mine")
     assert main(["animate", *common, "--frames", "2"]) == 0
     assert sorted(p.name for p in out.iterdir()) == [
-        "camera.json", "frame_0000.exr", "frame_0000.omnidir.json", "frame_0000.png",
-        "frame_0001.exr", "frame_0001.omnidir.json", "frame_0001.png", "groundtruth.txt",
+        "camera.json", *sorted(f"frame_{k:04d}.{e}" for k in range(2) for e in (
+            "exr", "png", "omnidir.json", "opencv.yaml", "kalibr.yaml")), "groundtruth.txt",
         "notes.txt"]
     assert len(read_tum(out / "groundtruth.txt")[0]) == 2
 
@@ -329,3 +330,23 @@ def test_flat_matrices_are_accepted():
     flat = parse_keys({"poses": [{"matrix": np.ravel(M).tolist()},
                                  {"rotation_matrix": np.ravel(Q).tolist(), "translation": [1, 2, 3]}]})
     np.testing.assert_allclose(flat[0].data, nested[0].data, atol=1e-15)
+
+
+def test_the_shipped_key_file_animates(tmp_path):
+    """scenes/keys_example.json, the README's example: every kind of rotation it
+    documents, a scale, times; it renders and its poses come back in the TUM file."""
+    keys = json.loads((SCENES / "keys_example.json").read_text())
+    kinds = {k for p in keys["poses"] for k in p}
+    assert {"quaternion_wxyz", "quaternion_xyzw", "axis", "angle_deg", "scale", "t",
+            "translation"} <= kinds
+    out = tmp_path / "seq"
+    code = main(["animate", str(SCENES / "lines_exact.xml"), "-o", str(out), "--keys",
+                 str(SCENES / "keys_example.json"), "--frames", "4", "--spp", "1",
+                 "--resolution", "16x16", "--variant", "scalar_rgb", "--quiet"])
+    assert code == 0
+    rows = np.loadtxt(out / "groundtruth.txt")
+    assert rows.shape == (4, 8)
+    assert np.allclose(rows[0, 1:4], keys["poses"][0]["translation"])
+    assert np.allclose(rows[-1, 1:4], keys["poses"][-1]["translation"])
+    q = np.array(keys["poses"][-1]["quaternion_xyzw"])
+    assert min(np.abs(rows[-1, 4:] - q).max(), np.abs(rows[-1, 4:] + q).max()) < 1e-9

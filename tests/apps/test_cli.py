@@ -30,7 +30,7 @@ def test_render_writes_exr_and_png(tmp_path):
     out = tmp_path / "img.exr"
     r = run("render", SCENES / "lines_exact.xml", "-o", out, "--spp", 4, "--resolution", "96x64")
     assert r.returncode == 0, r.stderr
-    assert files_in(tmp_path) == ["img.exr", "img.omnidir.json", "img.png"]
+    assert files_in(tmp_path) == ["img.exr", "img.kalibr.yaml", "img.omnidir.json", "img.opencv.yaml", "img.png"]
     from raycga.rendering.outputs import read_exr
 
     img = read_exr(out)
@@ -69,7 +69,7 @@ def test_render_bad_input(tmp_path, case):
     elif case == "bad_res":
         extra, expect = ["--resolution", "100"], "resolution"
     elif case == "bad_suffix":
-        out, expect = tmp_path / "out.png", ".exr"
+        out, expect = tmp_path / "out.tiff", ".exr"
     elif case == "bad_variant":
         extra, expect = ["--variant", "llvm_rgb_nonexistent"], "unknown Mitsuba variant"
     elif case == "unknown_param":

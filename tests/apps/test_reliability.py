@@ -59,14 +59,17 @@ def cli(*args, cwd=ROOT, env=None, read_only_dir=None, limit_as=None, timeout=60
 
 
 def one_error_line(r, *words):
-    """Exit 2 with one line on stderr naming the problem, no traceback, no render."""
+    """Exit 2 with one line on stderr naming the problem (after the progress's
+    stage lines, if any), no traceback, no render."""
     assert r.returncode == 2, (r.returncode, r.stderr)
     lines = [l for l in r.stderr.splitlines() if l.strip()]
-    assert len(lines) == 1 and "error:" in lines[0], r.stderr
+    errors = [l for l in lines if "error:" in l]
+    assert len(errors) == 1 and lines[-1] == errors[0], r.stderr
+    assert all(l.startswith("loading ") for l in lines[:-1]), r.stderr
     assert "Traceback" not in r.stderr and "rendering:" not in r.stderr
     for w in words:
-        assert str(w) in lines[0], (w, lines[0])
-    return lines[0]
+        assert str(w) in errors[0], (w, errors[0])
+    return errors[0]
 
 
 def entries(d: Path):
@@ -89,7 +92,7 @@ def test_read_only_folder_is_refused_before_rendering(tmp_path):
     ro.chmod(0o755)
     r = cli(*RENDER, "-o", ro / "out.exr")
     assert r.returncode == 0, r.stderr
-    assert entries(ro) == ["out.exr", "out.omnidir.json", "out.png"]
+    assert entries(ro) == ["out.exr", "out.kalibr.yaml", "out.omnidir.json", "out.opencv.yaml", "out.png"]
 
 
 @pytest.mark.parametrize("command", ["groundtruth", "validate --save", "validate --json",
@@ -150,7 +153,7 @@ def test_a_set_fails_whole_and_keeps_the_earlier_one(tmp_path, monkeypatch):
     out = tmp_path / "out.exr"
     assert main([*map(str, RENDER), "-o", str(out)]) == 0
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
-    assert sorted(before) == ["out.exr", "out.omnidir.json", "out.png"]
+    assert sorted(before) == ["out.exr", "out.kalibr.yaml", "out.omnidir.json", "out.opencv.yaml", "out.png"]
 
     class Full:
         def write(self, path):
@@ -229,7 +232,7 @@ def test_two_concurrent_renders_leave_one_complete_set(tmp_path):
         png = np.array(mi.Bitmap(str(out.with_suffix(".png")))).shape[:2]
         side = json.loads((tmp_path / "out.omnidir.json").read_text())["image_size"]
         assert exr == png == (side[1], side[0])
-        assert entries(tmp_path) == ["out.exr", "out.omnidir.json", "out.png"]
+        assert entries(tmp_path) == ["out.exr", "out.kalibr.yaml", "out.omnidir.json", "out.opencv.yaml", "out.png"]
 
 
 # -- signals --------------------------------------------------------------------------------
@@ -265,7 +268,7 @@ def _interrupted(rc, err, sig, command):
 def test_signal_while_rendering_leaves_nothing(tmp_path, sig):
     args = ["render", SCENES / "lines_exact.xml", "-o", tmp_path / "out.exr", "--spp", 64,
             "--resolution", "512x512"]
-    rc, err, moment = _signal_when(args, sig, lambda e: "rendering: " in e and "passes" in e,
+    rc, err, moment = _signal_when(args, sig, lambda e: "rendering: " in e and "spp," in e,
                                    tmp_path)
     assert moment
     _interrupted(rc, err, sig, "render")
@@ -287,7 +290,7 @@ def test_signal_while_writing_leaves_nothing_or_the_whole_set(tmp_path, sig):
     rc, err, moment = _signal_when(args, sig, staging, tmp_path)
     assert moment, err
     if rc == 0:
-        assert entries(tmp_path) == ["out.exr", "out.omnidir.json", "out.png"]
+        assert entries(tmp_path) == ["out.exr", "out.kalibr.yaml", "out.omnidir.json", "out.opencv.yaml", "out.png"]
     else:
         _interrupted(rc, err, sig, "render")
         assert entries(tmp_path) == []
@@ -472,3 +475,45 @@ def test_mitsuba_llvm_variant_before_import_raycga_never_aborts():
         assert "ImportError" in r.stderr and "import raycga before mitsuba" in r.stderr, r.stderr
     else:
         assert "rendered" in r.stdout
+
+
+_HANG = """
+import ctypes, sys
+from pathlib import Path
+from raycga import atomic
+atomic.GRACE_SECONDS = float(sys.argv[2])
+with atomic.signals_as_interrupts("hang"):
+    with atomic.OutputSet() as out:
+        out.add(Path(sys.argv[1]) / "a.txt", lambda tmp: Path(tmp).write_text("a"))
+        print("staged", flush=True)
+        m = ctypes.create_string_buffer(64)          # a glibc mutex, zeroed: unlocked
+        libc = ctypes.CDLL(None)
+        libc.pthread_mutex_lock(m)
+        libc.pthread_mutex_lock(m)                   # native code that never returns
+"""
+
+
+@pytest.mark.parametrize("how", ["grace", "second signal"])
+def test_a_process_stuck_in_native_code_still_ends_clean(tmp_path, how):
+    """The main thread waits in native code (a deadlock: no Python runs, the
+    signal's exception can never be raised): the watchdog removes the staging
+    folder and ends the process with 143, after the grace period or at once
+    on a second signal."""
+    p = subprocess.Popen([sys.executable, "-c", _HANG, str(tmp_path),
+                          "1.0" if how == "grace" else "600"], cwd=ROOT,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env=_env(Path.home()))
+    assert p.stdout.readline().strip() == "staged"
+    assert any(e.name.startswith(".a.") for e in tmp_path.iterdir())
+    time.sleep(0.5)                          # into the native call
+    t0 = time.time()
+    p.send_signal(signal.SIGTERM)
+    if how == "second signal":
+        time.sleep(0.5)
+        p.send_signal(signal.SIGINT)
+    rc = p.wait(timeout=60)
+    dt = time.time() - t0
+    assert rc == 143 and dt < 30
+    assert dt >= 0.9 if how == "grace" else dt < 5
+    assert p.stderr.read().strip().splitlines()[-1] == "hang: interrupted"
+    assert entries(tmp_path) == []

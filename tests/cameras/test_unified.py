@@ -450,16 +450,17 @@ def test_bad_input():
                         ({"local_from_world": np.diag([-1.0, 1.0, 1.0, 1.0])}, "positive"),
                         ({"theta_min": 90.0, "theta_max": 80.0}, "theta_min"),
                         ({"resolution": (0, 10)}, "resolution"),
-                        ({"alpha": 1.2}, "both alpha and ell"), ({"mirror_side": 0}, "mirror_side")]:
+                        ({"eccentricity": 1.2}, "both eccentricity and semi_latus_rectum"),
+                        ({"mirror_side": 0}, "mirror_side")]:
         with pytest.raises(ValueError, match=msg):
             UnifiedCamera(**{**ok, **change})
     with pytest.raises(ValueError, match="asymptote"):
         UnifiedCamera.hyper(2.0, 1.0, (W, H), f=100.0, theta_min=59.0)
     with pytest.raises(ValueError, match="exactly one"):
         UnifiedCamera.hyper(2.0, 1.0, (W, H), f=100.0, fov=40.0)
-    with pytest.raises(ValueError, match="alpha > 1"):
+    with pytest.raises(ValueError, match="eccentricity > 1"):
         UnifiedCamera.hyper(0.5, 1.0, (W, H), f=100.0)
-    with pytest.raises(ValueError, match="0 < alpha < 1"):
+    with pytest.raises(ValueError, match="0 < eccentricity < 1"):
         UnifiedCamera.ellipsoidal(1.5, 1.0, (W, H), f=100.0)
     with pytest.raises(ValueError, match="fov"):
         UnifiedCamera.ellipsoidal(0.5, 1.0, (W, H), fov=180.0)
