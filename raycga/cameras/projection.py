@@ -135,7 +135,7 @@ def project(rig, points_world, *, max_solutions=None) -> Projection:
         through the viewpoint; inside an ellipsoid a point is also on the
         reflected ray of the opposite direction before it reaches the focus,
         which a TracedRig of the rig returns as well).
-    points_world : array_like, shape (N, 3) or (3,)
+    points_world : array_like, shape (..., 3)
     max_solutions : int, optional
         Solution slots per point ``K`` (default: as many as the most found,
         at least 1).
@@ -143,6 +143,9 @@ def project(rig, points_world, *, max_solutions=None) -> Projection:
     Returns
     -------
     Projection
+        Its arrays broadcast like numpy: ``pixels`` (..., K, 2), ``valid`` and
+        ``visible`` (..., K), ``mirror_points`` (..., K, 3), ``count`` (...)
+        for points (..., 3) (the shapes of the class's docstring for (N, 3)).
 
     Examples
     --------
@@ -158,9 +161,22 @@ def project(rig, points_world, *, max_solutions=None) -> Projection:
     >>> bool(ok[0]), float(np.linalg.norm(np.cross([3.0, 0.0, -1.0] - o[0], d[0]))) < 1e-12
     (True, True)
     """
-    P = np.atleast_2d(np.asarray(points_world, dtype=np.float64))
+    P = np.asarray(points_world, dtype=np.float64)
+    if P.ndim == 0 or P.shape[-1] != 3:
+        raise ValueError(f"points must have shape (..., 3) (got {P.shape})")
+    batch = P.shape[:-1]
     if max_solutions is not None and int(max_solutions) < 1:
         raise ValueError(f"max_solutions must be at least 1 (got {max_solutions})")
+    flat = _project_flat(rig, P.reshape(-1, 3), max_solutions)
+    return Projection(pixels=flat.pixels.reshape(batch + flat.pixels.shape[1:]),
+                      valid=flat.valid.reshape(batch + flat.valid.shape[1:]),
+                      visible=flat.visible.reshape(batch + flat.visible.shape[1:]),
+                      mirror_points=flat.mirror_points.reshape(batch + flat.mirror_points.shape[1:]),
+                      count=flat.count.reshape(batch))
+
+
+def _project_flat(rig, P, max_solutions) -> Projection:
+    """:func:`project` of points (N, 3)."""
     if isinstance(rig, UnifiedCamera):
         return _project_unified(rig, P, 1 if max_solutions is None else int(max_solutions))
     if not isinstance(rig, TracedRig):

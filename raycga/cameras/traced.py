@@ -39,7 +39,7 @@ class TracedRig(MirrorFrame):
 
     Parameters
     ----------
-    alpha, ell : float
+    eccentricity, semi_latus_rectum : float
         Eccentricity (``>= 0``) and semi-latus rectum (``> 0``).
     resolution : (int, int)
     f, fov : float, optional
@@ -69,12 +69,12 @@ class TracedRig(MirrorFrame):
     (True, True)
     """
 
-    def __init__(self, alpha, ell, resolution, *, f=None, fov=None, width=None,
-                 principal_point=None, camera_position=None, look=None, K=None, R_cam=None,
-                 theta_min=0.0, theta_max=180.0, world_from_local=None):
-        self.alpha, self.ell = float(alpha), float(ell)
+    def __init__(self, eccentricity, semi_latus_rectum, resolution, *, f=None, fov=None,
+                 width=None, principal_point=None, camera_position=None, look=None, K=None,
+                 R_cam=None, theta_min=0.0, theta_max=180.0, world_from_local=None):
+        self.alpha, self.ell = float(eccentricity), float(semi_latus_rectum)
         if not (self.alpha >= 0 and self.ell > 0):
-            raise ValueError("need alpha >= 0 and ell > 0")
+            raise ValueError("need eccentricity >= 0 and semi_latus_rectum > 0")
         W, H = int(resolution[0]), int(resolution[1])
         self.resolution = (W, H)
         if sum(x is not None for x in (f, fov, width, K)) != 1:

@@ -190,3 +190,25 @@ def test_constructors_take_the_plugins_parameter_names():
     with pytest.raises(TypeError):
         UnifiedCamera.para(ell=1.0, width=4.0, resolution=(W, H))
     assert same_camera(UnifiedCamera.para(0.8, 3.0, (W, H), 40.0, 180.0, tw), para)
+
+
+def test_project_broadcasts_like_numpy():
+    """raycga.cameras.project: points (..., 3) give pixels (..., K, 2) and the
+    rest alike, each the same as the flat call."""
+    from raycga.cameras import project
+
+    rig = TracedRig(0.0, 1.0, (64, 64), f=40.0, camera_position=[0.0, 0.0, -4.0], look=1,
+                    theta_min=100.0)
+    rng = np.random.default_rng(5)
+    P = rng.normal(size=(2, 5, 3)) * 3.0 + [0.0, 0.0, -1.0]
+    flat = project(rig, P.reshape(-1, 3), max_solutions=2)
+    full = project(rig, P, max_solutions=2)
+    assert full.pixels.shape == (2, 5, 2, 2) and full.count.shape == (2, 5)
+    assert full.mirror_points.shape == (2, 5, 2, 3) and full.visible.shape == (2, 5, 2)
+    np.testing.assert_array_equal(full.pixels.reshape(-1, 2, 2), flat.pixels)
+    np.testing.assert_array_equal(full.visible.reshape(-1, 2), flat.visible)
+    one = project(rig, P[0, 0], max_solutions=2)
+    assert one.pixels.shape == (2, 2) and one.count.shape == ()
+    np.testing.assert_array_equal(one.pixels, flat.pixels[0])
+    with pytest.raises(ValueError, match=r"\(\.\.\., 3\)"):
+        project(rig, np.zeros((4, 2)))

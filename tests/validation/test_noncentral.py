@@ -16,16 +16,15 @@ SEGMENTS = [([-4.0, 1.0, -0.3], [4.0, 1.0, -0.3]), ([-1.6, -4.0, 0.5], [-1.6, 4.
 
 def _rig(kind, **change):
     if kind == "sphere":
-        kw = dict(alpha=0.0, ell=1.0, fov=40.0, camera_position=[0.0, 0.0, -4.0], theta_min=110.0)
+        kw = dict(eccentricity=0.0, semi_latus_rectum=1.0, fov=40.0, camera_position=[0.0, 0.0, -4.0], theta_min=110.0)
     elif kind == "displaced":
         z2 = second_focus(1.5, 5 / 12)
-        kw = dict(alpha=1.5, ell=5 / 12, fov=90.0, camera_position=[0.03, -0.02, z2],
+        kw = dict(eccentricity=1.5, semi_latus_rectum=5 / 12, fov=90.0, camera_position=[0.03, -0.02, z2],
                   theta_min=60.0)
     else:      # an orthographic camera at a hyperboloid: no single viewpoint
-        kw = dict(alpha=1.3, ell=1.0, width=5.0, theta_min=60.0)
+        kw = dict(eccentricity=1.3, semi_latus_rectum=1.0, width=5.0, theta_min=60.0)
     kw.update(change)
-    a, ell = kw.pop("alpha"), kw.pop("ell")
-    return TracedRig(a, ell, (N, N), look=1, **kw)
+    return TracedRig(resolution=(N, N), look=1, **kw)
 
 
 @pytest.fixture(scope="module", params=["sphere", "displaced", "ortho"])
