@@ -112,10 +112,15 @@ with a perspective camera, an orthographic camera with alpha != 1.  The
 ellipsoidal rig sees, through the focus, the directions opposite to its
 mirror points; with theta_min >= 90 no reflected ray meets the mirror again.
 
-The orthographic camera with alpha = 1 is computed in the variant's precision
-(as in earlier versions, bit for bit); every other rig is computed in double
-precision (hit, one Newton step on the implicit quadric for the far hits,
-normal, reflection) and rounded to the variant's precision at the end.
+The orthographic camera with alpha = 1 is computed in the variant's precision;
+every other rig is computed in double precision (hit, one Newton step on the
+implicit quadric for the far hits, normal, reflection) and rounded to the
+variant's precision at the end.  In both, the hit is the camera ray's point
+(conic.h: intersect_conic) moved onto the surface (project_to_conic) and the
+normal the implicit form's gradient there
+(ConicPatch::sheet_normal), with the conic's coefficients derived in double
+(ConicPatch): no step maps a sphere point back through c_alpha, which loses
+1/(1 - alpha y_z) ulps far from the focus.
 
 Parameters for `mi.traverse()` (read-only): `eccentricity`,
 `semi_latus_rectum`, `theta_min`, `theta_max` (degrees), `perspective`
@@ -275,19 +280,34 @@ public:
         ray.wavelengths = wavelengths;
         ray.maxt = dr::Infinity<Float>;
 
+        // Film position -> [0, 1]^2 of the film, in double precision
+        Double sx = (Double(dr::detach<false>(position_sample.x())) * (double) crop_size.x() +
+                     (double) crop_offset.x()) / (double) film_size.x(),
+               sy = (Double(dr::detach<false>(position_sample.y())) * (double) crop_size.y() +
+                     (double) crop_offset.y()) / (double) film_size.y();
+        double aspect = (double) film_size.y() / (double) film_size.x();
+
         if (!m_perspective && m_mirror.alpha == 1.0) {
-            // The para-catadioptric camera, in the variant's precision.
-            // Film position -> point of the orthographic image plane, in unit space
-            Point2f px = dr::fmadd(position_sample, crop_size, crop_offset) / film_size;
-            ScalarFloat w = (ScalarFloat) (m_width / m_mirror.ell),
-                        h = w * film_size.y() / film_size.x();
-            Vector3f o((px.x() - .5f) * w, (px.y() - .5f) * h, (ScalarFloat) m_z_start),
+            // The para-catadioptric camera, in the variant's precision, from
+            // the point of the orthographic image plane (unit space) rounded
+            // once from double: (px - 1/2) w in float32 would carry an error of
+            // a roundoff of the image's width w, however near the centre.
+            double w = m_width / m_mirror.ell, h = w * aspect;
+            Vector3f o(to_float((sx - 0.5) * w), to_float((sy - 0.5) * h),
+                       (ScalarFloat) m_z_start),
                      d(0.f, 0.f, 1.f);
 
+            // The hit on the axial ray and its normal from the implicit form
+            // (conic.h: ConicPatch::sheet_normal; for the paraboloid h = (p_x, p_y, -1)):
+            // not through the sphere point, whose map back c_alpha(y) =
+            // y / (1 - y_z) loses 1/(1 - y_z) ulps far from the focus (a small
+            // theta_min).
             raycga::ConicPatch<Float> patch = m_mirror.patch<Float>();
-            auto hit = raycga::intersect_conic(o, d, patch, Float(dr::Infinity<ScalarFloat>), active);
-            Vector3f p = raycga::sphere_to_conic(hit.y, patch.alpha),
-                     n = raycga::conic_normal(hit.y, patch.alpha),
+            auto hit = raycga::intersect_conic</*SpherePoint=*/false>(
+                o, d, patch, Float(dr::Infinity<ScalarFloat>), active);
+            Vector3f p = raycga::project_to_conic(
+                dr::fmadd(d, dr::select(hit.valid, hit.t, 0.f), o), patch);
+            Vector3f n = dr::normalize(patch.sheet_normal(p, dr::norm(p))),
                      r = raycga::reflect(d, n);
 
             const auto &U2W = m_mirror.unit_to_world;
@@ -296,12 +316,7 @@ public:
             return { ray, dr::select(hit.valid, wav_weight, dr::zeros<Spectrum>()) };
         }
 
-        // Every other rig, in double precision.  Film position -> [0, 1]^2 of the film.
-        Double sx = (Double(dr::detach<false>(position_sample.x())) * (double) crop_size.x() +
-                     (double) crop_offset.x()) / (double) film_size.x(),
-               sy = (Double(dr::detach<false>(position_sample.y())) * (double) crop_size.y() +
-                     (double) crop_offset.y()) / (double) film_size.y();
-        double aspect = (double) film_size.y() / (double) film_size.x();
+        // Every other rig, in double precision.
         Double3 o, d;
         if (m_perspective) {
             // pinhole: camera direction ((u - W/2)/f, (v - H/2)/f, 1) in the camera frame
@@ -321,10 +336,11 @@ public:
         DMask act = DMask(dr::detach<false>(active));
         Double inf(dr::Infinity<double>);
         auto hit = raycga::intersect_conic</*SpherePoint=*/false>(o, d, patch, inf, act);
-        Double t = raycga::refine_conic_hit(o, d, alpha, dr::select(hit.valid, hit.t, Double(0.0)), inf);
-        Double3 p = raycga::project_to_conic(dr::fmadd(d, t, o), alpha);
+        Double t = raycga::refine_conic_hit(o, d, patch, dr::select(hit.valid, hit.t, Double(0.0)), inf);
+        Double3 p = raycga::project_to_conic(dr::fmadd(d, t, o), patch);
         Double3 y = dr::normalize(p);
-        Double3 n = raycga::conic_normal(y, alpha);   // outward: away from the focus
+        // outward: away from the focus; from the implicit form's gradient (conic.h)
+        Double3 n = dr::normalize(patch.sheet_normal(p, dr::norm(p)));
         // from the camera's side only: outside the ray runs against n, inside along it
         DMask valid = hit.valid && (dr::dot(d, n) * m_side < 0.0);
         Double3 r = raycga::reflect(d, n);

@@ -25,6 +25,16 @@
 #include <string>
 #include <vector>
 
+/// The first solve's conditioning bound above which intersect_conic solves a
+/// second time in float32 (ConicMirror::read).  Measured with
+/// validation/fuzz_mirrors.py on mirrors solved once only: the largest
+/// forward errors were about 6 float32 roundoffs of |o| + |p| + |T| for
+/// bounds below 32, 8 for 32-64, 20 for 64-128 and up to 1e4 and more above,
+/// against the 16 the fuzzing accepts.
+#ifndef RAYCGA_SECOND_SOLVE_ABOVE
+#  define RAYCGA_SECOND_SOLVE_ABOVE 32.0
+#endif
+
 /// Mitsuba's Throw() needs a class scope; this one names the plugin instead.
 #define RAYCGA_THROW(...)                                                      \
     (mitsuba::detail::Throw)(mitsuba::LogLevel::Error, "raycga", __FILE__, __LINE__, \
@@ -75,16 +85,31 @@ struct ConicMirror {
     double cos_min() const { return std::cos(theta_max); }
     double cos_max() const { return std::cos(theta_min); }
 
-    /// The patch's bounds for intersect_conic and the sensor (conic.h:
-    /// ConicPatch), computed once by read(): a bound at a vertex (theta_min = 0
-    /// on the spheroid, theta_max = 180) is no bound, so that rounding of a hit
-    /// at the vertex cannot cut it.
+    /// The patch's bounds, computed once by read(): on a sphere point's
+    /// cos(theta) (patch_cos) and as the slab of heights z(theta_max) <= p_z
+    /// <= z(theta_min) of the focus's sheet (patch_z, as the Python twin's).
+    /// A bound at a vertex (theta_min = 0 on the spheroid, theta_max = 180) is
+    /// no bound, so that rounding of a hit at the vertex cannot cut it.
     double patch_cos[2] = { -2.0, 2.0 };
     double patch_z[2] = { -std::numeric_limits<double>::infinity(),
                           std::numeric_limits<double>::infinity() };
+    /// The patch and the conic's coefficients as intersect_conic reads them
+    /// (conic.h: ConicPatch, ConicRim), in double and rounded once to float,
+    /// computed by read(): 1 - alpha, 1 + alpha and 1 - alpha^2 are formed in
+    /// double from the double alpha (1 - alpha exactly) and only then
+    /// rounded, so that each keeps its own relative precision in float32.
+    ConicPatch<double> patch64;
+    ConicPatch<float> patch32;
+    /// The bound on the first solve's rounding over the patch (read(); above
+    /// RAYCGA_SECOND_SOLVE_ABOVE intersect_conic solves a second time)
+    double first_solve_kappa = 0.0;
+
+    /// The patch in any Value type: the float or the double one, broadcast.
     template <typename Value> ConicPatch<Value> patch() const {
-        return { Value(alpha), Value(patch_cos[0]), Value(patch_cos[1]),
-                 Value(patch_z[0]), Value(patch_z[1]) };
+        if constexpr (std::is_same_v<dr::scalar_t<Value>, float>)
+            return patch32.template cast<Value>();
+        else
+            return patch64.template cast<Value>();
     }
 
     /// Height p_z = cos(theta) / (1 - alpha cos(theta)) of the focus's sheet
@@ -185,6 +210,52 @@ struct ConicMirror {
         patch_z[0] = theta_max < M_PI ? z_of_cos(cos_min())
                    : alpha > 0.0 ? -1.0 / alpha : -std::numeric_limits<double>::infinity();
         patch_z[1] = theta_min > 0.0 ? z_of_cos(cos_max()) : std::numeric_limits<double>::infinity();
+
+        // What intersect_conic reads (conic.h: ConicPatch), in double
+        ConicPatch<double> &p = patch64;
+        p.alpha = alpha;
+        p.one_minus_alpha = 1.0 - alpha;
+        p.one_plus_alpha = 1.0 + alpha;
+        p.one_minus_alpha_sq = (1.0 - alpha) * (1.0 + alpha);
+        p.cos_min = patch_cos[0];
+        p.cos_max = patch_cos[1];
+        // each rim's test (conic.h: ConicRim): none at a vertex; the height
+        // where it resolves the rim to a few roundoffs of r(theta_b)
+        // (|cos| N <= 4 sin), else the normal line
+        p.rho_needed = false;
+        for (int b = 0; b < 2; ++b) {
+            ConicRim<double> &rim = b == 0 ? p.rim_min : p.rim_max;
+            double t = b == 0 ? theta_min : theta_max, c = std::cos(t), s = std::sin(t),
+                   N = std::sqrt((c - alpha) * (c - alpha) + s * s);
+            if (b == 0 ? theta_min <= 0.0 : theta_max >= M_PI)
+                rim = { 0.0, 0.0, b == 0 ? 1.0 : -1.0 };
+            else if (std::abs(c) * N <= 4.0 * s)
+                rim = { 0.0, 1.0, patch_z[1 - b] };
+            else {
+                rim = { c - alpha, s, alpha * s * polar_r(t) };
+                p.rho_needed = true;
+            }
+        }
+        p.two_sheets = alpha > 1.0;
+        p.normal_from_norm = alpha > 2.0;
+        // The first solve's rounding, relative to a roundoff of the hit's
+        // distance along the ray, is bounded by about the largest
+        // (1 + |1 - alpha^2| + alpha / r + 1 / r^2) / N over the patch (conic.h:
+        // intersect_conic; r = r(theta), N = |y - alpha e_z|): g's terms at
+        // the closest approach against |grad g| at the hit.  Above
+        // RAYCGA_SECOND_SOLVE_ABOVE the float32 intersection solves a second
+        // time about its first root; in double the same rounding is 2^29
+        // times smaller.
+        first_solve_kappa = 0.0;
+        double e = std::abs((1.0 - alpha) * (1.0 + alpha));
+        for (int i = 0; i <= 256; ++i) {
+            double t = theta_min + (theta_max - theta_min) * i / 256.0, c = std::cos(t),
+                   r = polar_r(t), N = std::sqrt((c - alpha) * (c - alpha) + std::sin(t) * std::sin(t));
+            first_solve_kappa = std::max(first_solve_kappa, (1.0 + e + alpha / r + 1.0 / (r * r)) / N);
+        }
+        p.second_solve = !(first_solve_kappa <= RAYCGA_SECOND_SOLVE_ABOVE * 536870912.0);
+        patch32 = p.template cast<float>();
+        patch32.second_solve = !(first_solve_kappa <= RAYCGA_SECOND_SOLVE_ABOVE);
     }
 
     /// Sets the transforms from a to_world matrix (rigid motion and uniform scale).

@@ -25,11 +25,18 @@
  *
  * Numerics.  The hit (t, which of the two meets, whether it is in the patch
  * and on the focus's sheet) comes from the meet of C_alpha^-1(ray) with the
- * unit sphere, taken along the ray's own parameter (conic.h:
- * intersect_conic), exact for axial rays and accurate for far ones; si.p is
- * the ray's point moved onto the surface along the normal (project_to_conic);
- * its direction from the focus is the sphere point that the normal, uv and
- * derivatives are computed from.
+ * unit sphere, taken along the ray's own parameter and solved again about
+ * its first root (conic.h: intersect_conic), exact for axial rays and
+ * accurate for far ones; si.p is the ray's point moved onto the surface along
+ * the normal (project_to_conic); the normal, uv and derivatives are computed
+ * from that point and the gradient of the implicit form (conic.h:
+ * ConicPatch::sheet_normal).
+ * All of it in the preliminary intersection's precision (float32 under
+ * autodiff, like `sphere`, else float64), with the conic's coefficients
+ * 1 - alpha, 1 + alpha, 1 - alpha^2 derived in double (ConicPatch), so that
+ * alpha -> 1 from either side costs no precision: hit points within a few
+ * float32 roundoffs of |o| + |p| of the surface and the ray, normals within
+ * a few roundoffs (validation/fuzz_mirrors.py measures both).
  */
 #pragma once
 
@@ -157,57 +164,77 @@ public:
 
         const auto &U2W = m_mirror.unit_to_world;
         const auto &W2U = m_mirror.world_to_unit;
-        Float alpha = Float(m_mirror.alpha);
+        // In the precision of the preliminary intersection (ValueT: float32
+        // under autodiff, else float64), with the conic's coefficients of
+        // ConicPatch (derived in double: conic.h)
+        using Value = ValueT<Float>;
+        using Value3 = Vector<Value, 3>;
+        const raycga::ConicPatch<Value> patch = m_mirror.template patch<Value>();
 
         SurfaceInteraction3f si = dr::zeros<SurfaceInteraction3f>();
 
         // The hit point on the ray, moved onto the surface along its normal
-        // (conic.h: project_to_conic).  Its direction from the focus is its
-        // sphere point y (C_alpha keeps directions).  Mapping y back with
-        // c_alpha would be exactly on the surface too, but loses
-        // 1/(1 - alpha y_z) ulps along it far from the focus.
-        Vector3f o = W2U.point(Vector3f(ray.o)), d = W2U.vector(Vector3f(ray.d));
-        Float t_hit = dr::select(active, pi.t, 0.f);
-        Vector3f p_u = raycga::project_to_conic(dr::fmadd(d, t_hit, o), alpha);
-        Vector3f y = dr::normalize(p_u);
+        // (conic.h: project_to_conic), in unit space.  Everything below is
+        // computed from that point p and the implicit form's half gradient
+        // h = |p| N n (conic.h: ConicPatch::sheet_normal: (p_x, p_y,
+        // (1 - alpha^2) p_z - alpha), for alpha > 2 (p_x, p_y, p_z - alpha |p|)),
+        // never from 1 - alpha cos(theta) or y_z - alpha, which cancel far
+        // from the focus (c_alpha is ill-conditioned there: mapping the
+        // sphere point y = p / |p| back would lose 1/(1 - alpha y_z) ulps).
+        Value3 o = W2U.point(Value3(ray.o)), d = W2U.vector(Value3(ray.d));
+        Value t_hit = dr::select(dr::mask_t<Value>(active), Value(pi.t), Value(0));
+        // in double, undo the float32 rounding of pi.t (one Newton step along
+        // the ray: conic.h: refine_conic_hit), so that the point is on the ray too
+        if constexpr (std::is_same_v<dr::scalar_t<Value>, double>)
+            t_hit = raycga::refine_conic_hit(o, d, patch, t_hit, Value(dr::Largest<double>));
+        Value3 p_u = raycga::project_to_conic(dr::fmadd(d, t_hit, o), patch);
+        Value r = dr::norm(p_u);
+        Value3 h = patch.sheet_normal(p_u, r);      // |p| N n (conic.h: ConicPatch)
+        Value inv_h = dr::rsqrt(dr::squared_norm(h));
         si.p = Point3f(U2W.point(p_u));
         si.t = dr::select(active, pi.t, dr::Infinity<Float>);
 
-        Vector3f n_u = raycga::conic_normal(y, alpha);
+        Value3 n_u = h * inv_h;                     // outward unit normal (section 4.3)
         Float inv_scale = Float(1.0 / (m_mirror.scale * m_mirror.ell));
-        Vector3f n = U2W.vector(n_u) * inv_scale;   // rotation only
+        Vector3f n = Vector3f(U2W.vector(n_u)) * inv_scale;   // rotation only
 
         if (likely(need_uv)) {
-            Float rho = dr::sqrt(dr::fmadd(y.x(), y.x(), y.y() * y.y())),
-                  cos_t = y.z(),
-                  theta = dr::atan2(rho, cos_t),
-                  phi = dr::atan2(y.y(), y.x());
-            dr::masked(phi, phi < 0.f) += dr::TwoPi<Float>;
-            Float dtheta = Float(m_mirror.theta_max - m_mirror.theta_min);
-            si.uv = Point2f(phi * dr::InvTwoPi<Float>,
-                            (theta - Float(m_mirror.theta_min)) / dtheta);
+            // theta, phi of the direction y = p / |p| from the focus
+            Value rho2 = dr::fmadd(p_u.x(), p_u.x(), dr::square(p_u.y())),
+                  rho = dr::sqrt(rho2),
+                  theta = dr::atan2(rho, p_u.z()),
+                  phi = dr::atan2(p_u.y(), p_u.x());
+            dr::masked(phi, phi < Value(0)) += dr::TwoPi<Value>;
+            double dtheta = m_mirror.theta_max - m_mirror.theta_min;
+            si.uv = Point2f(Float(phi * dr::InvTwoPi<Value>),
+                            Float((theta - Value(m_mirror.theta_min)) * Value(1.0 / dtheta)));
 
             if (likely(need_dp_duv)) {
-                Mask pole = rho == 0.f;
-                Float cos_p = dr::select(pole, 1.f, y.x() / rho),
-                      sin_p = dr::select(pole, 0.f, y.y() / rho);
-                auto [r, dr_dt] = raycga::polar_radius(cos_t, rho, alpha);
-                Vector3f dy_dphi(-y.y(), y.x(), 0.f),
-                         dy_dtheta(cos_t * cos_p, cos_t * sin_p, -rho);
-                Vector3f dp_dphi = dy_dphi * r,
-                         dp_dtheta = dr::fmadd(y, dr_dt, dy_dtheta * r);
-                si.dp_du = U2W.vector(dp_dphi) * dr::TwoPi<Float>;
-                si.dp_dv = U2W.vector(dp_dtheta) * dtheta;
+                // p(theta, phi) = r(theta) y(theta, phi):
+                //   dp/dphi   = (-p_y, p_x, 0),
+                //   dp/dtheta = r' y + r dy/dtheta = r (h_z cos(phi), h_z sin(phi), -rho)
+                // (with r' = -alpha sin(theta) r^2 and h_z = r (cos(theta) - alpha)
+                // on the surface; cos(phi) = 1, sin(phi) = 0 at the poles)
+                dr::mask_t<Value> pole = rho == Value(0);
+                Value inv_rho = dr::select(pole, Value(0), dr::rcp(rho));
+                Value cos_p = dr::select(pole, Value(1), p_u.x() * inv_rho),
+                      sin_p = dr::select(pole, Value(0), p_u.y() * inv_rho);
+                Value3 dp_dphi(-p_u.y(), p_u.x(), Value(0)),
+                       dp_dtheta = Value3(h.z() * cos_p, h.z() * sin_p, -rho) * r;
+                si.dp_du = Vector3f(U2W.vector(dp_dphi)) * dr::TwoPi<Float>;
+                si.dp_dv = Vector3f(U2W.vector(dp_dtheta)) * Float(dtheta);
 
                 if (need_dn_duv) {
-                    // n = (y - alpha e_z)/N with N^2 = 1 - 2 alpha cos(theta) + alpha^2
-                    Float inv_N = dr::rsqrt(dr::squared_norm(Vector3f(y.x(), y.y(), y.z() - alpha))),
-                          dN_dt = alpha * rho * inv_N;
-                    Vector3f dn_dphi = dy_dphi * inv_N,
-                             dn_dtheta = (dy_dtheta - n_u * dN_dt) * inv_N;
+                    // n = (y - alpha e_z) / N with |h| = r N: dn/dphi = (-p_y, p_x, 0) / |h|,
+                    // and dn/dtheta = (dy/dtheta - n dN/dtheta) / N
+                    //   = (1 - alpha cos(theta)) / N^3 ((cos(theta) - alpha) cos(phi),
+                    //                                  (cos(theta) - alpha) sin(phi), -sin(theta))
+                    //   = dp/dtheta / |h|^3      (1 - alpha cos(theta) = 1 / r)
+                    Value3 dn_dphi = dp_dphi * inv_h,
+                           dn_dtheta = dp_dtheta * (inv_h * inv_h * inv_h);
                     Float sign = m_flip_normals ? -1.f : 1.f;
-                    si.dn_du = U2W.vector(dn_dphi) * (inv_scale * dr::TwoPi<Float> * sign);
-                    si.dn_dv = U2W.vector(dn_dtheta) * (inv_scale * dtheta * sign);
+                    si.dn_du = Vector3f(U2W.vector(dn_dphi)) * (inv_scale * dr::TwoPi<Float> * sign);
+                    si.dn_dv = Vector3f(U2W.vector(dn_dtheta)) * (inv_scale * Float(dtheta) * sign);
                 }
             }
         }
