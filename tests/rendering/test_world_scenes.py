@@ -161,7 +161,7 @@ def _sun_pixel(rig: str, out: Path, scene: Path, ms):
     from raycga.rendering import scene as S
 
     rig_model = S.rig(R.load_scene(scene, (64, 64)))
-    pr = project(rig_model, sun_point(ms))
+    pr = project(rig_model, np.reshape(sun_point(ms), (1, 3)))
     assert pr.visible[0, 0], "the sun is not in view"
     x, y = pr.pixels[0, 0]
     return int(math.floor(y)), int(math.floor(x))        # continuous pixels: centres at +1/2
