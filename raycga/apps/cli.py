@@ -90,15 +90,20 @@ def _scene_params(pairs):
     return out
 
 
-def _add_scene_options(p: argparse.ArgumentParser, sensor: bool = True) -> None:
-    """The ``mitsuba`` program's scene options of the commands that load a scene."""
+def _add_variant_and_threads(p: argparse.ArgumentParser) -> None:
+    """The ``mitsuba`` program's ``-m`` and ``-t``."""
     p.add_argument("-m", "--mode", "--variant", dest="variant", default=DEFAULT_VARIANT,
                    metavar="VARIANT", help=f"Mitsuba variant (default: {DEFAULT_VARIANT})")
+    p.add_argument("-t", "--threads", type=_positive_int, default=None, metavar="N",
+                   help="number of rendering threads (default: all cores)")
+
+
+def _add_scene_options(p: argparse.ArgumentParser, sensor: bool = True) -> None:
+    """The ``mitsuba`` program's scene options of the commands that load a scene."""
+    _add_variant_and_threads(p)
     if sensor:
         p.add_argument("-s", "--sensor", dest="sensor", type=_index, default=0, metavar="INDEX",
                        help="index of the sensor to render (default 0, the first)")
-    p.add_argument("-t", "--threads", type=_positive_int, default=None, metavar="N",
-                   help="number of rendering threads (default: all cores)")
     p.add_argument("-D", "--define", dest="params", action="append", metavar="NAME=VALUE",
                    help="scene parameter ($NAME in the XML), repeatable")
     p.add_argument("--resolution", type=_resolution, metavar="WxH",
@@ -182,10 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--spp", type=_positive_int, default=256, help="samples per pixel (default 256)")
     d.add_argument("--resolution", type=_resolution, default=(1024, 1024), metavar="WxH",
                    help="film resolution (default 1024x1024)")
-    d.add_argument("-m", "--mode", "--variant", dest="variant", default=DEFAULT_VARIANT,
-                   metavar="VARIANT", help=f"Mitsuba variant (default: {DEFAULT_VARIANT})")
-    d.add_argument("-t", "--threads", type=_positive_int, default=None, metavar="N",
-                   help="number of rendering threads (default: all cores)")
+    _add_variant_and_threads(d)
 
     command("plugin-dir", help="print the folder to pass to 'mitsuba -a'")
 
@@ -213,10 +215,7 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--spp", type=_positive_int, default=32, help="samples per pixel (default 32)")
     f.add_argument("--resolution", type=_resolution, default=(480, 400), metavar="WxH",
                    help="size of each panel (default 480x400)")
-    f.add_argument("-m", "--mode", "--variant", dest="variant", default=DEFAULT_VARIANT,
-                   metavar="VARIANT", help=f"Mitsuba variant (default: {DEFAULT_VARIANT})")
-    f.add_argument("-t", "--threads", type=_positive_int, default=None, metavar="N",
-                   help="number of rendering threads (default: all cores)")
+    _add_variant_and_threads(f)
     f.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     return ap
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import __version__
 from ..atomic import OutputSet, atomic_write
-from ..cameras import UnifiedCamera, camera_file_paths, camera_files
+from ..cameras import UnifiedCamera, camera_file_paths, write_camera_files
 from ..cameras.opencv import sidecar_path, to_opencv
 from ..errors import OutputError, RenderError, SceneError
 from .render import Image
@@ -161,22 +161,19 @@ def write_render(scene, image, path: str | os.PathLike, camera=None,
         images[path] = png_bitmap(image, alpha=(kind == ".png"))
     cam = None if camera is False else render_camera(scene, camera=camera,
                                                      sensor_index=sensor_index)
-    files = {} if cam is None else camera_files(cam)
-    paths = camera_file_paths(path)
     own = out is None
     out = OutputSet() if own else out
     try:
         for p, bmp in images.items():
             out.add(p, bmp.write)
-        for suffix, text in files.items():
-            out.add(paths[suffix], lambda tmp, text=text: Path(tmp).write_text(text))
+        cameras = [] if cam is None else write_camera_files(cam, path, out=out)
         if own:
             out.commit()
     except BaseException:
         if own:
             out.discard()
         raise
-    return list(images) + [paths[suffix] for suffix in files]
+    return list(images) + cameras
 
 
 def read_exr(path: str | os.PathLike) -> np.ndarray:
