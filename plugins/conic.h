@@ -94,12 +94,15 @@ namespace dr = drjit;
  * Height (c = 0, s = 1, k = z(theta_b)): the sheet's height z(theta) =
  * cos(theta) / (1 - alpha cos(theta)) decreases monotonically with theta, so
  * theta >= theta_b <=> p_z <= z(theta_b).  No square root; it resolves the rim
- * to roundoff(z_b) / |dz/ds| along the surface (s: arc length), |dz/ds| =
+ * to roundoff(p) / |dz/ds| along the surface (s: arc length; a computed
+ * point's p_z is off by a few roundoffs of |p|, whatever z), |dz/ds| =
  * sin(theta_b) / N on the unit conic, N = |y - alpha e_z|: a few roundoffs of
- * r(theta_b) where |cos(theta_b)| N <= 4 sin(theta_b), but not near the
- * vertex, where z(theta) is flat (in float32 a rim at theta_max = 179.9
- * degrees, or at 177 degrees for alpha = 1e4, would be known to a degree or
- * more).
+ * r(theta_b) where N <= 4 sin(theta_b) (the paraboloid, the spheroid and
+ * moderate hyperboloids away from the vertex), but not where the surface is
+ * nearly level: near the vertex (in float32 a rim at theta_max = 179.9
+ * degrees would be known to a degree or more) and everywhere on a hyperboloid
+ * of large alpha, nearly the plane p_z = -1/alpha (N ~ alpha; rims near its
+ * asymptotes known to a few hundred roundoffs of |p| only).
  *
  * Normal line (c = cos(theta_b) - alpha, s = sin(theta_b),
  * k = alpha sin(theta_b) r(theta_b)): F_b = 0 is the surface's normal line at

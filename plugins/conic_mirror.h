@@ -29,10 +29,11 @@
 /// second time in float32 (ConicMirror::read).  Measured with
 /// validation/fuzz_mirrors.py on mirrors solved once only: the largest
 /// forward errors were about 6 float32 roundoffs of |o| + |p| + |T| for
-/// bounds below 32, 8 for 32-64, 20 for 64-128 and up to 1e4 and more above,
-/// against the 16 the fuzzing accepts.
+/// bounds below 16 (in 2e6 rays), up to 18 for 16-32 (1e7 rays: alpha = 10 at
+/// its vertex, from the focus), 8 for 32-64 and 20 for 64-128 (2e6 rays) and
+/// up to 1e4 and more above, against the 16 the fuzzing accepts.
 #ifndef RAYCGA_SECOND_SOLVE_ABOVE
-#  define RAYCGA_SECOND_SOLVE_ABOVE 32.0
+#  define RAYCGA_SECOND_SOLVE_ABOVE 16.0
 #endif
 
 /// Mitsuba's Throw() needs a class scope; this one names the plugin instead.
@@ -221,7 +222,7 @@ struct ConicMirror {
         p.cos_max = patch_cos[1];
         // each rim's test (conic.h: ConicRim): none at a vertex; the height
         // where it resolves the rim to a few roundoffs of r(theta_b)
-        // (|cos| N <= 4 sin), else the normal line
+        // (N <= 4 sin), else the normal line
         p.rho_needed = false;
         for (int b = 0; b < 2; ++b) {
             ConicRim<double> &rim = b == 0 ? p.rim_min : p.rim_max;
@@ -229,7 +230,7 @@ struct ConicMirror {
                    N = std::sqrt((c - alpha) * (c - alpha) + s * s);
             if (b == 0 ? theta_min <= 0.0 : theta_max >= M_PI)
                 rim = { 0.0, 0.0, b == 0 ? 1.0 : -1.0 };
-            else if (std::abs(c) * N <= 4.0 * s)
+            else if (N <= 4.0 * s)
                 rim = { 0.0, 1.0, patch_z[1 - b] };
             else {
                 rim = { c - alpha, s, alpha * s * polar_r(t) };

@@ -36,13 +36,22 @@ within the same of the normal at the reference hit, beyond kappa |p - p_ref|.
 Where kappa EPS L <= 1e-6 (a mirror not far smaller than its distance from the
 origin) the raw angle is reported too.  The derivatives dp_du, dp_dv, dn_du, dn_dv
 at the returned point: within ``DERIV_TOL`` relative where the point is known to
-1e-6 of its distance from the axis (they turn with phi).
+1e-6 of its distance from the axis (they turn with phi).  The bounds apply to every
+hit, including those whose float32 data do not resolve the mirror, ``K_POINT`` EPS L >
+s ell (its smallest curvature radius: an origin 1e5 mirror sizes away, a mirror placed
+1e6 of its sizes from the world origin), where a float32 point is already many radii
+off the surface before any computation; the report counts those hits apart, with their
+worst backward error (column 'unresolved'), so that one sees how often the bound is
+looser than the mirror itself.
 
 Hit or miss (``MARGIN`` EPS L = m).  A root of the reference is *ambiguous* when a
 perturbation of the ray or the mirror by m could change whether it counts: near
 tangency (cos_inc < sqrt(2 m kappa): the chord's depth below the surface is at
 least ``R cos^2 / 2``, R >= 1/kappa), near a rim (within m/cos_inc + m of a rim
-circle) and near the ray's origin (|t| |d| < m/cos_inc + m).  The plugin may report
+circle), near the ray's origin (|t| |d| < m/cos_inc + m), and, for the
+hyperboloid, where its other sheet is within 2 m (a large alpha near the vertex,
+where the sheets are 2/(alpha^2 - 1) apart: the other sheet's roots there are
+candidates too).  The plugin may report
 any ambiguous root before the first robust one, or that one; a ray whose roots are
 all ambiguous may also miss.  Anything else is a disagreement: a false miss, a
 false hit (a hit where the reference has none, at a point of its own that is
@@ -315,10 +324,11 @@ def _f_and_grad(p, alpha):
     return f, g, r
 
 
-def reference_roots(o, d, alpha):
+def reference_roots(o, d, alpha, other=False):
     """The (up to two) points where the line o + t d meets the focus's sheet
     ``|p| = 1 + alpha p_z`` (unit space, longdouble): t (N, 2) sorted, NaN for
-    none."""
+    none; with ``other``, also the roots on the hyperboloid's other sheet
+    ``|p| = -(1 + alpha p_z)`` (N, 2), unpolished."""
     a_ = LD(alpha)
     w0 = 1 + a_ * o[:, 2]
     A = np.sum(d * d, axis=1) - a_ * a_ * d[:, 2] ** 2
@@ -332,12 +342,14 @@ def reference_roots(o, d, alpha):
         both = np.c_[r1, r2]
         both[~np.isfinite(both)] = np.nan
         both[(A == 0) & (B == 0)] = np.nan
-        # Newton on the unsquared f; roots on the other sheet (1 + alpha p_z < 0) dropped
+        others = np.full_like(both, np.nan)
+        # Newton on the unsquared f; roots on the other sheet (1 + alpha p_z < 0) set aside
         for k in range(2):
             t = both[:, k]
             # the sheet first (Newton on f could carry an other-sheet root across
             # when the sheets are close: large alpha near the vertex)
             pre = o + t[:, None] * d
+            others[:, k] = np.where((1 + a_ * pre[:, 2]) < 0, t, np.nan)
             t = np.where((1 + a_ * pre[:, 2]) > 0, t, np.nan)
             for _ in range(3):
                 p = o + t[:, None] * d
@@ -351,6 +363,9 @@ def reference_roots(o, d, alpha):
             sheet = (1 + a_ * p[:, 2]) > 0
             both[:, k] = np.where(sheet, t, np.nan)
     both.sort(axis=1)          # NaN last
+    if other:
+        others.sort(axis=1)
+        return both, others
     return both
 
 
@@ -366,13 +381,27 @@ class Roots:
     robust: np.ndarray     # a root that must count
 
 
-def classify(case, o_w, d_w, roots_t, o_u, d_u):
+def classify(case, o_w, d_w, roots_t, o_u, d_u, other_t=None):
+    """The reference's roots (focus's sheet, and with ``other_t`` the other
+    sheet's) classified, sorted by t: each root's point, normal, incidence,
+    L, and whether it is a candidate or a robust hit (module docstring).  For
+    alpha > 1 the sheets can be within the margin of each other (a large
+    alpha near the vertex, 2/(alpha^2 - 1) apart there, or near the
+    asymptotes): there a root of either sheet is ambiguous."""
     N = len(o_w)
     alpha = case.alpha
     sl = case.s * case.ell
     kappa = 1.0 / sl
     dn_w = np.linalg.norm(d_w, axis=1)
     t = roots_t
+    n_focus = t.shape[1]
+    if other_t is not None:
+        t = np.concatenate([t, other_t], axis=1)
+    on_focus = np.zeros(t.shape, bool)
+    on_focus[:, :n_focus] = True
+    order = np.argsort(np.where(np.isfinite(t), t, np.inf), axis=1, kind="stable")
+    t = np.take_along_axis(t, order, axis=1)
+    on_focus = np.take_along_axis(on_focus, order, axis=1)
     has = np.isfinite(t)
     tt = np.where(has, t, 0)
     p_u = o_u[:, None, :] + tt[..., None] * d_u[:, None, :]
@@ -402,8 +431,17 @@ def classify(case, o_w, d_w, roots_t, o_u, d_u):
             near_rim |= dist < m / c + m
         near_t0 = np.abs(tt) * dn_w[:, None] < m / c + m
         grazing = cos < np.sqrt(2.0 * m * kappa)
-    cand = has & (in_patch | near_rim) & ((tt > 0) | near_t0)
-    robust = cand & in_patch & (tt > 0) & ~near_t0 & ~near_rim & ~grazing
+        # the distance to the other sheet (|p| + 1 + alpha p_z = 0: 2 |p| / |p/|p| + alpha e_z|
+        # from the focus's) or to the focus's sheet (2 |p| / |p/|p| - alpha e_z| from the other)
+        near_sheet = np.zeros_like(in_patch)
+        if alpha > 1.0:
+            y = p_u / r[..., None]
+            n_o = np.sqrt(y[..., 0] ** 2 + y[..., 1] ** 2 + (y[..., 2] + LD(alpha)) ** 2)
+            n_f = np.sqrt(y[..., 0] ** 2 + y[..., 1] ** 2 + (y[..., 2] - LD(alpha)) ** 2)
+            gap = (2 * r / np.where(on_focus, n_o, n_f)).astype(np.float64) * sl
+            near_sheet = gap < 2 * m
+    cand = has & (in_patch | near_rim) & ((tt > 0) | near_t0) & (on_focus | near_sheet)
+    robust = cand & on_focus & in_patch & (tt > 0) & ~near_t0 & ~near_rim & ~grazing & ~near_sheet
     return Roots(np.where(has, tt.astype(np.float64), np.nan), p_w, n_w, cos, L, cand, robust)
 
 
@@ -437,6 +475,24 @@ def surface_distance(case, p_w, known=None):
             gap = np.linalg.norm(known - p_w[:, None, :], axis=-1)
         d = np.minimum(d, np.min(np.where(np.isfinite(gap), gap, np.inf), axis=1))
     return d, q_w, n_w, q
+
+
+def sheet_gaps(case, q_u, p_w):
+    """For points q_u (unit, longdouble) of the focus's sheet: the distance
+    (world) to the hyperboloid's other sheet, 2 |q| / |q/|q| + alpha e_z|; and
+    for world points p_w, their first-order distance to the other sheet."""
+    a = LD(case.alpha)
+    r = np.sqrt(np.sum(q_u * q_u, axis=-1))
+    y = q_u / r[..., None]
+    n_o = np.sqrt(y[..., 0] ** 2 + y[..., 1] ** 2 + (y[..., 2] + a) ** 2)
+    gap = (2 * r / n_o).astype(np.float64) * case.s * case.ell
+    Ai = case.Ainv.astype(LD) / LD(case.ell)
+    p = (p_w.astype(LD) - case.T.astype(LD)) @ Ai.T
+    rp = np.sqrt(np.sum(p * p, axis=-1))
+    g = p / rp[..., None]
+    g[..., 2] += a
+    d_o = (np.abs(rp + 1 + a * p[..., 2]) / np.sqrt(np.sum(g * g, axis=-1))).astype(np.float64)
+    return gap, d_o * case.s * case.ell
 
 
 def derivatives_at(case, q):
@@ -524,6 +580,8 @@ METRIC_DOC = {
     "normal_ref": "angle(si.n, n_ref) - kappa (|si.p - p_ref| + K_NORMAL EPS L), rad",
     "normal_abs": "angle(si.n, n(proj si.p)) where kappa EPS L <= 1e-6, rad",
     "deriv": "max rel. error of dp_du, dp_dv, dn_du, dn_dv at proj si.p",
+    "unresolved": "hits whose float32 data do not resolve the mirror (K_POINT EPS L > s ell; "
+                  "held to the same bounds): their count and largest backward error in EPS L",
 }
 LIMITS = {"backward_surface": K_POINT, "backward_ray": K_POINT, "forward_p": K_FORWARD,
           "forward_t": K_FORWARD, "normal": NORMAL_TOL, "normal_ref": NORMAL_TOL,
@@ -550,6 +608,7 @@ class Tally:
     """Worst errors and counts of one (plugin, family, variant)."""
     rays: int = 0
     hits: int = 0                 # robust hits compared
+    unresolved: int = 0           # hits whose float32 data do not resolve the mirror
     ambiguous: int = 0            # rays with an ambiguous root before/instead of a robust one
     false_miss: int = 0
     false_hit: int = 0
@@ -567,7 +626,8 @@ class Tally:
             self.worst[metric] = (v, describe(i))
 
     def merge(self, other):
-        for k in ("rays", "hits", "ambiguous", "false_miss", "false_hit", "wrong_root", "nan"):
+        for k in ("rays", "hits", "unresolved", "ambiguous", "false_miss", "false_hit",
+                  "wrong_root", "nan"):
             setattr(self, k, getattr(self, k) + getattr(other, k))
         for k, (v, d) in other.worst.items():
             if k not in self.worst or v > self.worst[k][0] or not math.isfinite(v):
@@ -594,8 +654,8 @@ def evaluate(case, family, o_w, d_w, out, describe_prefix=""):
     N = len(o_w)
     tal = Tally(rays=N)
     o_u, d_u = to_unit(case, o_w, d_w)
-    rt = reference_roots(o_u, d_u, case.alpha)
-    R = classify(case, o_w, d_w, rt, o_u, d_u)
+    rt, rt_other = reference_roots(o_u, d_u, case.alpha, other=True)
+    R = classify(case, o_w, d_w, rt, o_u, d_u, other_t=rt_other)
     dn_w = np.linalg.norm(d_w, axis=1)
     valid = out["valid"].astype(bool)
     # non-finite values: in a hit's fields, or a miss with a finite t
@@ -608,7 +668,7 @@ def evaluate(case, family, o_w, d_w, out, describe_prefix=""):
 
     # the expected root: the first robust one; an ambiguous root before it may be taken
     tt = np.where(np.isfinite(R.t), R.t, np.inf)
-    first_robust = np.where(R.robust[:, 0], 0, np.where(R.robust[:, 1], 1, -1))
+    first_robust = np.where(np.any(R.robust, axis=1), np.argmax(R.robust, axis=1), -1)
     has_robust = first_robust >= 0
     t_exp = np.where(has_robust, tt[np.arange(N), np.maximum(first_robust, 0)], np.inf)
     allowed = R.cand & (tt <= t_exp[:, None])
@@ -649,7 +709,14 @@ def evaluate(case, family, o_w, d_w, out, describe_prefix=""):
                 rim_p |= case.s * case.ell * np.hypot(rho - rb * math.sin(tb), pz - rb * math.cos(tb)) \
                     < m_p / np.maximum(cos_p, 1e-12) + m_p
         t0_p = np.abs(out["t"]) * dn_w < m_p / np.maximum(cos_p, 1e-12) + m_p
-    excused = grazing_p | rim_p | t0_p
+        sheet_p = np.zeros(N, bool)
+        if case.alpha > 1.0:
+            # the other sheet within 2 m of the point (see classify), and the
+            # backward error to the nearer sheet (an ambiguous hit may be on either)
+            gap_o, d_o = sheet_gaps(case, q_u, out["p"])
+            sheet_p = gap_o < 2 * m_p
+            dist_s = np.where(sheet_p, np.minimum(dist_s, d_o), dist_s)
+    excused = grazing_p | rim_p | t0_p | sheet_p
 
     # disagreements
     false_miss = ~valid & has_robust
@@ -673,7 +740,17 @@ def evaluate(case, family, o_w, d_w, out, describe_prefix=""):
         i = int(np.flatnonzero(bad)[0])
         tal.worst.setdefault("first_nan", (float(bad.sum()), describe(i)))
 
-    hv = valid & np.all(np.isfinite(out["p"]), axis=1)
+    hv_all = valid & np.all(np.isfinite(out["p"]), axis=1)
+    # every hit is held to the bounds; those whose float32 data do not resolve
+    # the mirror's smallest curvature radius s ell (K_POINT EPS L > s ell: the
+    # bound is looser than the mirror) are also counted apart (column 'unresolved')
+    resolved = K_POINT * EPS * L_p <= case.s * case.ell
+    hv = hv_all
+    un = hv_all & ~resolved
+    tal.unresolved = int(un.sum())
+    with np.errstate(all="ignore"):
+        e_un = np.maximum(dist_s, dist_r) / (EPS * L_p)
+    tal.note("unresolved", e_un[un], lambda j: describe(np.flatnonzero(un)[j]))
     with np.errstate(all="ignore"):
         e_surf = np.where(hv, dist_s / (EPS * L_p), np.nan)
         e_ray = np.where(hv, dist_r / (EPS * L_p), np.nan)
@@ -841,9 +918,10 @@ def evaluate_sensor(case, cam, sensor, pos, describe_prefix=""):
     d_cw = (d_c * case.ell) @ case.A.T
     u_cw = d_cw / np.linalg.norm(d_cw, axis=1, keepdims=True)
     o_u, d_u = o_c.astype(LD), d_c.astype(LD)
-    R = classify(case, o_cw, d_cw, reference_roots(o_u, d_u, case.alpha), o_u, d_u)
+    rt, rt_other = reference_roots(o_u, d_u, case.alpha, other=True)
+    R = classify(case, o_cw, d_cw, rt, o_u, d_u, other_t=rt_other)
     ar = np.arange(N)
-    first = np.where(R.cand[:, 0], 0, np.where(R.cand[:, 1], 1, -1))
+    first = np.where(np.any(R.cand, axis=1), np.argmax(R.cand, axis=1), -1)
     has = first >= 0
     fi = np.maximum(first, 0)
     rob = has & R.robust[ar, fi]
@@ -967,8 +1045,8 @@ def table(results):
     head = ("| variant | mirror | family | rays | robust hits | ambiguous | disagreements "
             "(miss/hit/root) | non-finite | backward surface | backward ray | forward p "
             "| forward t | normal (rad) | normal vs ref (rad) | normal, well placed (rad) "
-            "| derivatives |")
-    lines = [head, "|" + "---|" * 16]
+            "| derivatives | unresolved hits: count, worst backward |")
+    lines = [head, "|" + "---|" * 17]
     for (variant, kind, fam), t in results.items():
         def g(k, spec=".2f"):
             if k not in t.worst:
@@ -980,7 +1058,7 @@ def table(results):
             f"{t.disagreements} ({t.false_miss}/{t.false_hit}/{t.wrong_root}) | {t.nan} | "
             f"{g('backward_surface')} | {g('backward_ray')} | {g('forward_p')} | {g('forward_t')} | "
             f"{g('normal', '.2e')} | {g('normal_ref', '.2e')} | {g('normal_abs', '.2e')} | "
-            f"{g('deriv', '.2e')} |")
+            f"{g('deriv', '.2e')} | {t.unresolved}, {g('unresolved', '.1f')} |")
     return "\n".join(lines)
 
 

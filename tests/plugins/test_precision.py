@@ -18,8 +18,10 @@ of the true normal at the point's nearest surface point, beyond the normal's
 own change over the point's float32 uncertainty (kappa 4 EPS L, kappa <=
 1 / (s ell) the surface's largest curvature); the derivatives within 1e-4
 relative; no hit/miss disagreement outside a margin of 16 EPS L about
-tangency, the rims and the ray's origin; no non-finite value.  The script's
-docstring says why each is the float32 floor.
+tangency, the rims, the ray's origin and (hyperboloid) the other sheet; no
+non-finite value.  The bounds apply to every hit, also where the float32
+data do not resolve the mirror (16 EPS L > s ell: counted apart in the
+report).  The script's docstring says why each is the float32 floor.
 
 Families: random, axial, through the focus, tangent, from the surface, from
 near it, from far away; mirrors: paraboloid, spheroid (alpha from 0 to
@@ -156,6 +158,48 @@ def test_hyperboloid_near_its_asymptotes(variant, alpha):
     assert err.max() <= F.K_FORWARD, err.max()
     ang = F._angle(out["n"], n_ref)
     assert np.all(ang <= F.NORMAL_TOL + F.K_NORMAL * F.EPS * L / ell), ang.max()
+
+
+def test_large_alpha_hyperboloid_near_its_asymptotes_and_vertex(variant):
+    """alpha = 1e4: the sheet is nearly the plane p_z = -1/alpha, the other
+    sheet passes 2/(alpha^2 - 1) below the vertex, and a rim near the
+    asymptote (theta_min within 1e-4 degrees of acos(1/alpha)) is nearly
+    level: the rim is tested on the normal line there, not on the height
+    (conic.h: ConicRim), and the first solve's rounding is redone above 16
+    roundoffs (RAYCGA_SECOND_SOLVE_ABOVE).  Every family on mirrors of that
+    kind: within the bounds, no disagreement."""
+    rng = np.random.default_rng(10_000)
+    per = 2500 if variant.startswith("llvm") else 40
+    for _ in range(4):
+        case = F.random_case("hyperboloid", rng, alpha=1e4)
+        scene = mi.load_dict({"type": "scene", "m": case.shape_dict()})
+        for fam in F.FAMILIES:
+            o, d = F.family_rays(case, fam, per, rng)
+            tal = F.evaluate(case, fam, o, d, F.trace(scene, o, d))
+            assert not tal.failures(), (fam, tal.failures(), case.label())
+
+
+def test_other_sheet_is_a_candidate_near_a_large_alpha_vertex():
+    """The reference's other sheet: an axial ray down through the vertex of
+    the alpha = 1e4 hyperboloid meets the focus's sheet at p_z = -1/(1 + alpha)
+    and the other at -1/(alpha - 1), 2/(alpha^2 - 1) apart (below float32's
+    resolution at the vertex), and both roots are ambiguous, so that a plugin
+    may return either; at alpha = 3 they are far apart and the focus's root
+    is robust."""
+    for alpha, ambiguous in ((1e4, True), (3.0, False)):
+        o = np.array([[0.0, 0.0, 0.5]], dtype=np.longdouble)
+        d = np.array([[0.0, 0.0, -1.0]], dtype=np.longdouble)
+        focus, other = F.reference_roots(o, d, alpha, other=True)
+        p_focus = 0.5 - float(np.nanmin(focus))
+        p_other = 0.5 - float(np.nanmin(other))
+        assert math.isclose(p_focus, -1.0 / (1.0 + alpha), rel_tol=1e-12)
+        assert math.isclose(p_other, -1.0 / (alpha - 1.0), rel_tol=1e-9)
+        case = F.Case("hyperboloid", alpha, 1.0, F.limit_deg(alpha) + 1.0, 180.0, np.eye(4))
+        R = F.classify(case, o.astype(np.float64), d.astype(np.float64), focus,
+                       o, d, other_t=other)
+        first = int(np.nanargmin(np.where(R.cand[0], R.t[0], np.nan)))
+        assert bool(R.robust[0, first]) is not ambiguous
+        assert int(R.cand[0].sum()) == (2 if ambiguous else 1)
 
 
 def test_direct_shape_path_matches_the_reference(llvm):
