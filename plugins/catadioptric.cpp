@@ -122,10 +122,18 @@ normal the implicit form's gradient there
 (ConicPatch): no step maps a sphere point back through c_alpha, which loses
 1/(1 - alpha y_z) ulps far from the focus.
 
-Parameters for `mi.traverse()` (read-only): `eccentricity`,
-`semi_latus_rectum`, `theta_min`, `theta_max` (degrees), `perspective`
-(bool), and `width` (orthographic camera) or `fov` (degrees) and
-`camera_position` (local point) (perspective camera), besides `to_world`.
+Parameters for `mi.traverse()`, as the doubles the sensor computes with:
+`eccentricity`, `semi_latus_rectum`, `theta_min`, `theta_max` (degrees),
+`width` (orthographic camera) or `fov` (degrees) and `camera_position` (local
+point, `ScalarPoint3d`) (perspective camera), and `to_world`: all writable;
+`params.update()` re-derives the rig with the checks above.  A camera
+parameter that was not given (the default `width`, `camera_position` at the
+second focus, `fov` filling the image) and `theta_min` follow the mirror's
+parameters as their defaults do (as in a scene loaded afresh with the new
+values) until they are written.  `perspective` (bool, the camera kind) is
+read-only: the camera kind is fixed when the sensor is loaded.  A refused
+value raises an error naming the parameter and the value and leaves the
+sensor as it was.
 
 .. code-block:: xml
 
@@ -206,13 +214,10 @@ public:
     using DMask = dr::mask_t<Double>;
 
     CatadioptricCamera(const Properties &props) : Base(props) {
-        double alpha = props.get<double>("eccentricity", 1.0);   // checked by read()
-        m_mirror.read(PluginName, props, alpha,
-                      raycga::ConicMirror::default_theta_min_deg(alpha), 180.0);
-        const double ell = m_mirror.ell;
-
+        m_mirror.read(PluginName, props, { 0.0, std::numeric_limits<double>::infinity(),
+                                           true, false, 1.0, nullptr });
         std::string camera = props.get<std::string>(
-            "camera", alpha == 1.0 ? "orthographic" : "perspective");
+            "camera", m_mirror.alpha == 1.0 ? "orthographic" : "perspective");
         if (camera == "orthographic")
             m_perspective = false;
         else if (camera == "perspective")
@@ -221,48 +226,94 @@ public:
             Throw("%s: 'camera' must be \"orthographic\" or \"perspective\" (got \"%s\")",
                   PluginName, camera);
 
-        double rho, z0, z1;
-        m_mirror.unit_extent(rho, z0, z1);
-        m_z_start = z0 - 1.0;
-        m_side = 1.0;
         if (!m_perspective) {
             for (const char *p : { "fov", "camera_position" })
                 if (props.has_property(p))
                     Throw("%s: '%s' applies to camera = \"perspective\" only (the "
                           "orthographic camera takes 'width')", PluginName, p);
-            m_width = props.get<double>("width", 2.0 * rho * ell);
-            if (!(std::isfinite(m_width) && m_width > 0.0))
-                Throw("%s: 'width' must be a finite number > 0 (got %g)", PluginName, m_width);
-            m_width_f = (float) m_width;
+            m_camera.width_given = props.has_property("width");
+            if (m_camera.width_given)
+                m_camera.width = props.get<double>("width");
         } else {
             if (props.has_property("width"))
                 Throw("%s: 'width' applies to camera = \"orthographic\" only (the "
                       "perspective camera takes 'fov')", PluginName);
-            setup_perspective(props);
+            m_camera.position_given = props.has_property("camera_position");
+            if (m_camera.position_given) {
+                dr::Array<double, 3> c = props.get<dr::Array<double, 3>>("camera_position");
+                m_camera.position = ScalarPoint3d(c[0], c[1], c[2]);
+            }
+            m_camera.fov_given = props.has_property("fov");
+            if (m_camera.fov_given)
+                m_camera.fov = props.get<double>("fov");
         }
         m_needs_sample_3 = false;
-        update();
+        setup_camera();
+        m_mirror.set_to_world(PluginName, m_to_world.scalar().matrix);
+        m_committed = m_camera;
+        m_to_world_committed = m_to_world.scalar();
     }
 
-    void update() { m_mirror.set_to_world(PluginName, m_to_world.scalar().matrix); }
-
+    /// Exposes the mirror's parameters, the camera's (`width`; `fov`,
+    /// `camera_position`) and `to_world`, all writable (parameters_changed),
+    /// as the doubles the sensor computes with; `perspective` (the camera
+    /// kind, which decides which camera parameters there are) read-only.
     void traverse(TraversalCallback *cb) override {
         Base::traverse(cb);
-        auto ro = ParamFlags::NonDifferentiable | ParamFlags::ReadOnly;
-        cb->put("to_world", m_to_world, ParamFlags::NonDifferentiable);
+        auto f = ParamFlags::NonDifferentiable;
+        cb->put("to_world", m_to_world, f);
         m_mirror.traverse(cb);
-        cb->put("perspective", m_perspective, ro);
+        cb->put("perspective", m_perspective, f | ParamFlags::ReadOnly);
         if (m_perspective) {
-            cb->put("fov", m_fov_f, ro);
-            cb->put("camera_position", m_camera_f, ro);
+            cb->put("fov", m_camera.fov, f);
+            cb->put("camera_position", m_camera.position, f);
         } else {
-            cb->put("width", m_width_f, ro);
+            cb->put("width", m_camera.width, f);
         }
     }
 
+    /**
+     * Re-derives the rig from its written parameters, with the constructor's
+     * checks: the mirror (ConicMirror::update), the camera (setup_camera) and
+     * the transforms.  A camera parameter that was not given (`width`,
+     * `camera_position`, `fov`) is re-derived from the mirror as the
+     * constructor derives it, until it is written.  On a refused value the
+     * sensor is left as it was (the written values put back) and the error,
+     * naming the parameter and the value, is rethrown.
+     */
     void parameters_changed(const std::vector<std::string> &keys) override {
-        Base::parameters_changed(keys);
-        update();
+        auto named = [&](const char *k) { return string::contains(keys, k); };
+        // written (a new value, or named): given from now on
+        bool width = m_camera.width != m_committed.width || named("width"),
+             fov = m_camera.fov != m_committed.fov || named("fov"),
+             position = dr::any(m_camera.position != m_committed.position) ||
+                        named("camera_position");
+        if (!(keys.empty() || width || fov || position || named("to_world") || named("film") ||
+              m_mirror.changed(keys))) {
+            Base::parameters_changed(keys);
+            return;
+        }
+        // LLVM backend: don't overwrite local state until currently running
+        // kernels finish
+        if constexpr (dr::is_llvm_v<Float>)
+            dr::sync_thread();
+        raycga::ConicMirror old_mirror = m_mirror.committed();
+        try {
+            Base::parameters_changed(keys);          // to_world, the film's size
+            m_camera.width_given |= width;
+            m_camera.fov_given |= fov;
+            m_camera.position_given |= position;
+            m_mirror.update(PluginName, keys, m_to_world.scalar().matrix);
+            setup_camera();
+        } catch (...) {
+            m_mirror = old_mirror;
+            m_camera = m_committed;
+            m_to_world = m_to_world_committed;
+            setup_camera();                          // as it was: it passed before
+            throw;
+        }
+        m_committed = m_camera;
+        m_to_world_committed = m_to_world.scalar();
     }
 
     std::pair<Ray3f, Spectrum> sample_ray(Float time, Float wavelength_sample,
@@ -292,7 +343,7 @@ public:
             // the point of the orthographic image plane (unit space) rounded
             // once from double: (px - 1/2) w in float32 would carry an error of
             // a roundoff of the image's width w, however near the centre.
-            double w = m_width / m_mirror.ell, h = w * aspect;
+            double w = m_camera.width / m_mirror.ell, h = w * aspect;
             Vector3f o(to_float((sx - 0.5) * w), to_float((sy - 0.5) * h),
                        (ScalarFloat) m_z_start),
                      d(0.f, 0.f, 1.f);
@@ -325,7 +376,7 @@ public:
             o = Double3(m_cam_unit[0], m_cam_unit[1], m_cam_unit[2]);
             d = Double3(xc, yc * m_look, Double(m_look));
         } else {
-            double w = m_width / m_mirror.ell, h = w * aspect;
+            double w = m_camera.width / m_mirror.ell, h = w * aspect;
             o = Double3((sx - 0.5) * w, (sy - 0.5) * h, Double(m_z_start));
             d = Double3(0.0, 0.0, 1.0);
         }
@@ -376,12 +427,12 @@ public:
             << "  theta_max = " << m_mirror.theta_max * 180.0 / M_PI << "," << std::endl
             << "  camera = " << (m_perspective ? "perspective" : "orthographic") << "," << std::endl;
         if (m_perspective)
-            oss << "  camera_position = [" << m_cam_unit[0] * m_mirror.ell << ", "
-                << m_cam_unit[1] * m_mirror.ell << ", " << m_cam_unit[2] * m_mirror.ell << "],"
+            oss << "  camera_position = [" << m_camera.position[0] << ", "
+                << m_camera.position[1] << ", " << m_camera.position[2] << "],"
                 << std::endl
-                << "  fov = " << m_fov << "," << std::endl;
+                << "  fov = " << m_camera.fov << "," << std::endl;
         else
-            oss << "  width = " << m_width << "," << std::endl;
+            oss << "  width = " << m_camera.width << "," << std::endl;
         oss << "  film = " << string::indent(m_film) << "," << std::endl
             << "  to_world = " << string::indent(m_to_world) << std::endl
             << "]";
@@ -464,11 +515,34 @@ private:
         return std::max({ best, f1, f2, f(t0), f(t1) });
     }
 
-    void setup_perspective(const Properties &props) {
+    /**
+     * Derives the camera from its parameters (m_camera) and the mirror, with
+     * the checks: the start of the orthographic rays and its default
+     * `width`, or the perspective camera (setup_perspective).  Throws naming
+     * the parameter on a bad value (the caller restores the sensor).
+     */
+    void setup_camera() {
+        double rho, z0, z1;
+        m_mirror.unit_extent(rho, z0, z1);
+        m_z_start = z0 - 1.0;
+        m_side = 1.0;
+        if (m_perspective) {
+            setup_perspective();
+            return;
+        }
+        if (!m_camera.width_given)
+            m_camera.width = 2.0 * rho * m_mirror.ell;
+        if (!(std::isfinite(m_camera.width) && m_camera.width > 0.0))
+            Throw("%s: 'width' must be a finite number > 0 (got %g)", PluginName,
+                  m_camera.width);
+    }
+
+    void setup_perspective() {
         const double alpha = m_mirror.alpha, ell = m_mirror.ell;
         dr::Array<double, 3> c_local;
-        if (props.has_property("camera_position")) {
-            c_local = props.get<dr::Array<double, 3>>("camera_position");
+        if (m_camera.position_given) {
+            c_local = dr::Array<double, 3>(m_camera.position[0], m_camera.position[1],
+                                           m_camera.position[2]);
         } else if (alpha == 0.0 || alpha == 1.0) {
             Throw("%s: a perspective camera with eccentricity %g needs 'camera_position' (%s)",
                   PluginName, alpha,
@@ -485,8 +559,7 @@ private:
                       PluginName, c_local[0], c_local[1], c_local[2]);
             m_cam_unit[i] = c_local[i] / ell;
         }
-        m_camera_f = ScalarPoint3f((ScalarFloat) c_local[0], (ScalarFloat) c_local[1],
-                                   (ScalarFloat) c_local[2]);
+        m_camera.position = ScalarPoint3d(c_local[0], c_local[1], c_local[2]);
         if (m_cam_unit[2] == 0.0)
             Throw("%s: 'camera_position' [%g, %g, %g] is in the focus's plane z = 0: the "
                   "camera looks along the axis towards that plane, so it must be above or "
@@ -502,11 +575,11 @@ private:
 
         ScalarVector2f film_size(m_film->size());
         double aspect = (double) film_size.y() / (double) film_size.x();
-        if (props.has_property("fov")) {
-            m_fov = props.get<double>("fov");
-            if (!(std::isfinite(m_fov) && m_fov > 0.0 && m_fov < 180.0))
-                Throw("%s: 'fov' must be in (0, 180) degrees (got %g)", PluginName, m_fov);
-            m_tan_half = std::tan(0.5 * m_fov * M_PI / 180.0);
+        double &fov = m_camera.fov;
+        if (m_camera.fov_given) {
+            if (!(std::isfinite(fov) && fov > 0.0 && fov < 180.0))
+                Throw("%s: 'fov' must be in (0, 180) degrees (got %g)", PluginName, fov);
+            m_tan_half = std::tan(0.5 * fov * M_PI / 180.0);
         } else {
             m_tan_half = default_tan_half();
             if (!std::isfinite(m_tan_half) || !(m_tan_half > 0.0))
@@ -514,13 +587,12 @@ private:
                       "[%g, %g, %g] (looking along %sz), so no field of view holds all of it: "
                       "give 'fov'", PluginName, c_local[0], c_local[1], c_local[2],
                       m_look > 0.0 ? "+" : "-");
-            m_fov = 2.0 * std::atan(m_tan_half) * 180.0 / M_PI;
-            if (!(m_fov < 180.0 - 1e-6))
+            fov = 2.0 * std::atan(m_tan_half) * 180.0 / M_PI;
+            if (!(fov < 180.0 - 1e-6))
                 Throw("%s: the mirror seen from 'camera_position' [%g, %g, %g] needs a field "
                       "of view of 180 degrees or more: give 'fov'", PluginName,
                       c_local[0], c_local[1], c_local[2]);
         }
-        m_fov_f = (float) m_fov;
 
         // Some part of the mirror must be seen, from the camera's side, in the image.
         using D3 = dr::Array<double, 3>;
@@ -549,22 +621,31 @@ private:
             Throw("%s: no part of the mirror is seen from 'camera_position' [%g, %g, %g] "
                   "looking along %sz with 'fov' %g degrees (the camera is %s the conic; a "
                   "mirror is seen from the side the camera is on)", PluginName,
-                  c_local[0], c_local[1], c_local[2], m_look > 0.0 ? "+" : "-", m_fov,
+                  c_local[0], c_local[1], c_local[2], m_look > 0.0 ? "+" : "-", fov,
                   m_side > 0.0 ? "outside" : "inside");
     }
 
+    /// The camera's parameters as mi.traverse() exposes them (writable), and
+    /// whether each was given (a property, or written): if not, setup_camera()
+    /// derives it from the mirror, again whenever the mirror changes.
+    struct Camera {
+        double width = 0.0;         ///< orthographic: image width, local units
+        double fov = 0.0;           ///< perspective: full horizontal fov, degrees
+        ScalarPoint3d position = ScalarPoint3d(0.0); ///< perspective: pinhole, local
+        bool width_given = false, fov_given = false, position_given = false;
+    };
+
     raycga::ConicMirror m_mirror;
     bool m_perspective = false;
-    double m_width = 0.0;
-    float m_width_f = 0.f;          ///< for traverse()
+    Camera m_camera;
+    Camera m_committed;             ///< m_camera as last accepted
+    ScalarTransform4f m_to_world_committed;   ///< to_world as last accepted
     double m_z_start;
     // perspective camera (unit space: local / semi_latus_rectum)
     double m_cam_unit[3] = { 0.0, 0.0, 0.0 };
     double m_look = 1.0;            ///< +1: looks along +z, -1: along -z
     double m_side = 1.0;            ///< +1: camera outside the conic, -1: inside
-    double m_fov = 0.0, m_tan_half = 0.0;
-    float m_fov_f = 0.f;            ///< for traverse()
-    ScalarPoint3f m_camera_f;       ///< for traverse(): camera_position, local units
+    double m_tan_half = 0.0;
 };
 
 MI_EXPORT_PLUGIN(CatadioptricCamera)

@@ -64,23 +64,100 @@ struct Affine3d {
 
 /// Geometry of a conic mirror patch, as read from a plugin's properties.
 struct ConicMirror {
+    /**
+     * The admissible eccentricities of one plugin: [lo, hi] with each end open
+     * or closed; lo == hi (both closed) fixes alpha, which is then not a
+     * property (the paraboloid).
+     */
+    struct EccentricityRange {
+        double lo, hi;
+        bool lo_closed, hi_closed;
+        double default_value;
+        const char *hint;   ///< appended to the error message
+        bool fixed() const { return lo == hi; }
+    };
+
     double alpha = 1.0;            ///< eccentricity
     double ell = 1.0;              ///< semi-latus rectum (object units)
     double theta_min = 0.0;        ///< radians
     double theta_max = 0.0;        ///< radians
+    double theta_min_deg = 0.0;    ///< theta_min in degrees, as given
+    double theta_max_deg = 0.0;    ///< theta_max in degrees, as given
     double scale = 1.0;            ///< uniform scale of to_world
     Affine3d unit_to_world{}, world_to_unit{};
-    /// float copies of the parameters, exposed read-only by traverse()
-    float param_alpha = 1.f, param_ell = 1.f, param_theta_min = 0.f, param_theta_max = 0.f;
+    /// The plugin's eccentricities (read(); update() checks against them)
+    EccentricityRange range{ 0.0, std::numeric_limits<double>::infinity(), true, false, 1.0,
+                             nullptr };
+    /// Whether theta_min was given (a property, or written through traverse);
+    /// if not, it is default_theta_min_deg(alpha) and follows alpha (update())
+    bool theta_min_given = false;
+    /// The parameters as mi.traverse() exposes them: the doubles the plugin
+    /// computes with (theta in degrees), writable.  A plugin's
+    /// parameters_changed() calls update(), which checks what was written and
+    /// re-derives everything from it, or puts it back and throws.
+    double param_alpha = 1.0, param_ell = 1.0, param_theta_min = 0.0, param_theta_max = 0.0;
 
-    /// Exposes the mirror's parameters (read-only) to mi.traverse().
+    /// The names of the parameters traverse() exposes.
+    static constexpr const char *ParamNames[4] = { "eccentricity", "semi_latus_rectum",
+                                                   "theta_min", "theta_max" };
+
+    /// Exposes the mirror's parameters (writable: update()) to mi.traverse().
     template <typename Callback> void traverse(Callback *cb) {
-        using mitsuba::ParamFlags;
-        auto ro = ParamFlags::NonDifferentiable | ParamFlags::ReadOnly;
-        cb->put("eccentricity", param_alpha, ro);
-        cb->put("semi_latus_rectum", param_ell, ro);
-        cb->put("theta_min", param_theta_min, ro);
-        cb->put("theta_max", param_theta_max, ro);
+        auto f = mitsuba::ParamFlags::NonDifferentiable;
+        cb->put(ParamNames[0], param_alpha, f);
+        cb->put(ParamNames[1], param_ell, f);
+        cb->put(ParamNames[2], param_theta_min, f);
+        cb->put(ParamNames[3], param_theta_max, f);
+    }
+
+    /// Whether a parameters_changed() with `keys` (empty: everything) may
+    /// concern the mirror's parameters: one of them is named, or was written.
+    bool changed(const std::vector<std::string> &keys) const {
+        if (keys.empty() || param_alpha != alpha || param_ell != ell ||
+            param_theta_min != theta_min_deg || param_theta_max != theta_max_deg)
+            return true;
+        for (const char *k : ParamNames)
+            if (std::find(keys.begin(), keys.end(), k) != keys.end())
+                return true;
+        return false;
+    }
+
+    /// This mirror as last set(): the exposed parameters put back to the
+    /// values it computes with.
+    ConicMirror committed() const {
+        ConicMirror m = *this;
+        m.param_alpha = alpha;
+        m.param_ell = ell;
+        m.param_theta_min = theta_min_deg;
+        m.param_theta_max = theta_max_deg;
+        return m;
+    }
+
+    /**
+     * Takes the parameters written through traverse(), `keys` as a plugin's
+     * parameters_changed() gets them: checks them as the constructors do and
+     * re-derives everything from them (set()) and from `to_world`
+     * (set_to_world()).  theta_min, if never given, follows alpha as its
+     * default.  On a refused value the mirror is left as it was, its exposed
+     * parameters put back, and the error (naming the parameter and the
+     * value) is rethrown.
+     */
+    template <typename Matrix4>
+    void update(const std::string &plugin, const std::vector<std::string> &keys,
+                const Matrix4 &to_world) {
+        ConicMirror old = committed();
+        try {
+            if (param_theta_min != theta_min_deg ||
+                std::find(keys.begin(), keys.end(), std::string("theta_min")) != keys.end())
+                theta_min_given = true;
+            set(plugin, param_alpha, param_ell,
+                theta_min_given ? param_theta_min : default_theta_min_deg(param_alpha),
+                param_theta_max);
+            set_to_world(plugin, to_world);
+        } catch (...) {
+            *this = old;
+            throw;
+        }
     }
 
     double cos_min() const { return std::cos(theta_max); }
@@ -139,18 +216,22 @@ struct ConicMirror {
         return limit + 0.25 * (180.0 - limit);
     }
 
-    /**
-     * The admissible eccentricities of one plugin: [lo, hi] with each end open
-     * or closed; lo == hi (both closed) fixes alpha, which is then not a
-     * property (the paraboloid).
-     */
-    struct EccentricityRange {
-        double lo, hi;
-        bool lo_closed, hi_closed;
-        double default_value;
-        const char *hint;   ///< appended to the error message
-        bool fixed() const { return lo == hi; }
-    };
+    /// Checks an eccentricity against the plugin's range; throws naming it.
+    static void check_eccentricity(const std::string &plugin, double a,
+                                   const EccentricityRange &range) {
+        bool ok = std::isfinite(a) && (range.lo_closed ? a >= range.lo : a > range.lo) &&
+                  (range.hi_closed ? a <= range.hi : a < range.hi);
+        if (ok)
+            return;
+        if (range.fixed())
+            RAYCGA_THROW("%s: 'eccentricity' must be %g (got %g)%s", plugin, range.lo, a,
+                         range.hint ? range.hint : "");
+        std::string hi = std::isfinite(range.hi)
+            ? tfm::format("%g%s", range.hi, range.hi_closed ? "]" : ")") : std::string("inf)");
+        RAYCGA_THROW("%s: 'eccentricity' must be a finite number in %s%g, %s (got %g)%s",
+                     plugin, range.lo_closed ? "[" : "(", range.lo, hi, a,
+                     range.hint ? range.hint : "");
+    }
 
     /// Reads and checks `eccentricity` (unless the range fixes it).
     template <typename Props>
@@ -159,53 +240,66 @@ struct ConicMirror {
         if (range.fixed())
             return range.lo;
         double a = props.template get<double>("eccentricity", range.default_value);
-        bool ok = std::isfinite(a) && (range.lo_closed ? a >= range.lo : a > range.lo) &&
-                  (range.hi_closed ? a <= range.hi : a < range.hi);
-        if (!ok) {
-            std::string hi = std::isfinite(range.hi)
-                ? tfm::format("%g%s", range.hi, range.hi_closed ? "]" : ")") : std::string("inf)");
-            RAYCGA_THROW("%s: 'eccentricity' must be a finite number in %s%g, %s (got %g)%s",
-                         plugin, range.lo_closed ? "[" : "(", range.lo, hi, a,
-                         range.hint ? range.hint : "");
-        }
+        check_eccentricity(plugin, a, range);
         return a;
     }
 
     /**
-     * Reads `semi_latus_rectum`, `theta_min`, `theta_max` (degrees).  `alpha` is
-     * given by the plugin.  Throws with the parameter's name on bad values.
-     * theta_min may be 0 for alpha < 1 (the far vertex is a point of the
-     * surface); for alpha >= 1 it must exceed theta_limit(alpha).
+     * Reads and checks `eccentricity` (in `range`, the plugin's),
+     * `semi_latus_rectum`, `theta_min` (default: default_theta_min_deg(alpha)),
+     * `theta_max` (default 180; degrees) and derives everything from them
+     * (set()).  Throws with the parameter's name on bad values.  The
+     * transforms follow with set_to_world().
      */
     template <typename Props>
-    void read(const std::string &plugin, const Props &props, double alpha_,
-              double theta_min_default_deg, double theta_max_default_deg) {
-        alpha = alpha_;
-        if (!(std::isfinite(alpha) && alpha >= 0.0))
+    void read(const std::string &plugin, const Props &props, const EccentricityRange &range_) {
+        range = range_;
+        double a = read_eccentricity(plugin, props, range);
+        double l = props.template get<double>("semi_latus_rectum", 1.0);
+        theta_min_given = props.has_property("theta_min");
+        double tmin = theta_min_given ? props.template get<double>("theta_min")
+                                      : default_theta_min_deg(a);
+        set(plugin, a, l, tmin, props.template get<double>("theta_max", 180.0));
+    }
+
+    /**
+     * Checks the mirror's parameters (eccentricity in `range`, theta in
+     * degrees) and derives everything from them: the patch's bounds, the rim
+     * tests, the second-solve bound, the float64 and float32 patches.  Throws
+     * with the parameter's name and value on a bad one, changing nothing.
+     * theta_min may be 0 for alpha < 1 (the far vertex is a point of the
+     * surface); for alpha >= 1 it must exceed theta_limit(alpha).  The
+     * transforms depend on ell: set_to_world() must follow.
+     */
+    void set(const std::string &plugin, double alpha_, double ell_, double tmin, double tmax) {
+        if (!(std::isfinite(alpha_) && alpha_ >= 0.0))
             RAYCGA_THROW("%s: 'eccentricity' must be a finite number >= 0 (got %g)",
-                           plugin, alpha);
-        ell = props.template get<double>("semi_latus_rectum", 1.0);
-        if (!(std::isfinite(ell) && ell > 0.0))
+                           plugin, alpha_);
+        check_eccentricity(plugin, alpha_, range);
+        if (!(std::isfinite(ell_) && ell_ > 0.0))
             RAYCGA_THROW("%s: 'semi_latus_rectum' must be a finite number > 0 (got %g)",
-                           plugin, ell);
-        double tmin = props.template get<double>("theta_min", theta_min_default_deg),
-               tmax = props.template get<double>("theta_max", theta_max_default_deg);
-        double limit = theta_limit(alpha) * 180.0 / M_PI;
-        bool closed = alpha < 1.0;   // theta = 0 is on the surface (ellipse, sphere)
+                           plugin, ell_);
+        double limit = theta_limit(alpha_) * 180.0 / M_PI;
+        bool closed = alpha_ < 1.0;   // theta = 0 is on the surface (ellipse, sphere)
         if (!(std::isfinite(tmin) && std::isfinite(tmax) &&
               (closed ? tmin >= 0.0 : tmin > limit) && tmin < tmax && tmax <= 180.0))
             RAYCGA_THROW("%s: need %g %s theta_min < theta_max <= 180 degrees for "
                            "eccentricity %g (got theta_min = %g, theta_max = %g); theta is the "
                            "polar angle seen from the focus, measured from the axis (+z)%s",
-                           plugin, limit, closed ? "<=" : "<", alpha, tmin, tmax,
-                           alpha > 1.0 ? ", and the sheet around the focus has "
-                                         "theta > acos(1/eccentricity)" : "");
+                           plugin, limit, closed ? "<=" : "<", alpha_, tmin, tmax,
+                           alpha_ > 1.0 ? ", and the sheet around the focus has "
+                                          "theta > acos(1/eccentricity)" : "");
+        // checked: from here on nothing throws
+        alpha = alpha_;
+        ell = ell_;
+        theta_min_deg = tmin;
+        theta_max_deg = tmax;
         theta_min = tmin * M_PI / 180.0;
         theta_max = tmax == 180.0 ? M_PI : tmax * M_PI / 180.0;   // exactly pi at the vertex
-        param_alpha = (float) alpha;
-        param_ell = (float) ell;
-        param_theta_min = (float) tmin;
-        param_theta_max = (float) tmax;
+        param_alpha = alpha;
+        param_ell = ell;
+        param_theta_min = tmin;
+        param_theta_max = tmax;
         patch_cos[0] = theta_max >= M_PI ? -2.0 : cos_min();
         patch_cos[1] = theta_min <= 0.0 ? 2.0 : cos_max();
         patch_z[0] = theta_max < M_PI ? z_of_cos(cos_min())

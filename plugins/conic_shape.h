@@ -70,34 +70,46 @@ public:
             Throw("%s: the CUDA variants are not supported (an out-of-tree shape has no "
                   "OptiX program); use a scalar_* or llvm_* variant", PluginName);
         m_flip_normals = props.get<bool>("flip_normals", false);
-        double alpha = raycga::ConicMirror::read_eccentricity(PluginName, props,
-                                                              Conic::eccentricity_range());
-        m_mirror.read(PluginName, props, alpha,
-                      raycga::ConicMirror::default_theta_min_deg(alpha), 180.0);
+        m_mirror.read(PluginName, props, Conic::eccentricity_range());
         if (m_emitter)
             Throw("%s: cannot be an area emitter: position sampling is not implemented",
                   PluginName);
-        update();
+        m_mirror.set_to_world(PluginName, m_to_world.scalar().matrix);
+        m_to_world_committed = m_to_world.scalar();
+        mark_dirty();
         initialize();
     }
 
-    void update() {
-        m_mirror.set_to_world(PluginName, m_to_world.scalar().matrix);
-        mark_dirty();
-    }
-
+    /// `to_world` flagged as Mitsuba's `sphere` flags it; the mirror's
+    /// parameters writable (ConicMirror::traverse, parameters_changed).
     void traverse(TraversalCallback *cb) override {
         Base::traverse(cb);
-        cb->put("to_world", m_to_world, ParamFlags::NonDifferentiable);
+        cb->put("to_world", m_to_world, ParamFlags::Differentiable | ParamFlags::Discontinuous);
         m_mirror.traverse(cb);
     }
 
+    /// Re-derives the mirror from its written parameters and `to_world`, with
+    /// the constructor's checks (ConicMirror::update), and marks the shape
+    /// dirty so that the scene rebuilds its acceleration structure.  On a
+    /// refused value the shape is left as it was (the written values put
+    /// back) and the error, naming the parameter, is rethrown.
     void parameters_changed(const std::vector<std::string> &keys) override {
-        if (keys.empty() || string::contains(keys, "to_world")) {
+        bool to_world = keys.empty() || string::contains(keys, "to_world");
+        if (to_world || m_mirror.changed(keys)) {
+            // LLVM backend: don't overwrite local state until currently
+            // running ray tracing kernels finish
             if constexpr (dr::is_llvm_v<Float>)
                 dr::sync_thread();
-            m_to_world = m_to_world.value().update();
-            update();
+            try {
+                if (to_world)
+                    m_to_world = m_to_world.value().update();
+                m_mirror.update(PluginName, keys, m_to_world.scalar().matrix);
+            } catch (...) {
+                m_to_world = m_to_world_committed;
+                throw;
+            }
+            m_to_world_committed = m_to_world.scalar();
+            mark_dirty();
         }
         Base::parameters_changed(keys);
     }
@@ -274,6 +286,8 @@ public:
 
 private:
     raycga::ConicMirror m_mirror;
+    /// to_world as last accepted (put back on a refused change)
+    ScalarTransform4f m_to_world_committed;
     bool m_flip_normals;
 };
 

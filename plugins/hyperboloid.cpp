@@ -69,6 +69,18 @@ derivatives, the tight bounding box and the area are exact for every alpha.
 It works with every BSDF and integrator (a `conductor` BSDF makes a mirror),
 cannot be an area emitter and runs in the scalar and LLVM variants only.
 
+Parameters for `mi.traverse()`, all writable (`params.update()` re-derives the
+patch, its bounds and the bounding box, with the checks above, and the scene
+rebuilds its acceleration structure): `eccentricity`, `semi_latus_rectum`,
+`theta_min`, `theta_max` (degrees; doubles, the values the shape computes
+with) and `to_world` (flagged differentiable and discontinuous as for
+Mitsuba's `sphere`; the shape itself does not propagate gradients).
+`theta_min`, if neither given nor written, follows `eccentricity` as its
+default does (as in a scene loaded afresh with the new eccentricity).  A
+refused value (an eccentricity out of the range above, a bad theta range)
+raises an error naming the parameter and the value and leaves the shape as it
+was.
+
 .. tabs::
     .. code-tab:: xml
         :name: hyperboloid

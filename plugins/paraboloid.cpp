@@ -42,8 +42,16 @@ image of the unit sphere under the conic transform C_alpha of section 4 of
 Wareham, Cameron & Lasenby with eccentricity alpha = 1 (the paper's e1 is local
 +z), dilated by l: the conic family's member between the `spheroid`
 (alpha < 1) and the `hyperboloid` (alpha > 1), with the same parameters and
-the same implementation (`conic_shape.h`); `eccentricity` is fixed at 1 and
-exposed read-only by `mi.traverse`.
+the same implementation (`conic_shape.h`); `eccentricity` is fixed at 1.
+
+Parameters for `mi.traverse()`, all writable (`params.update()` re-derives the
+patch, its bounds and the bounding box, with the checks above, and the scene
+rebuilds its acceleration structure): `semi_latus_rectum`, `theta_min`,
+`theta_max` (degrees; doubles, the values the shape computes with),
+`eccentricity` (1; any other value is refused) and `to_world` (flagged
+differentiable and discontinuous as for Mitsuba's `sphere`; the shape itself
+does not propagate gradients).  A refused value raises an error naming the
+parameter and the value and leaves the shape as it was.
 
 Second focus: at infinity.  A ray aimed at the focus from the convex side
 (below the vertex) is reflected parallel to the axis, towards -z (the
@@ -96,7 +104,9 @@ struct ParaboloidConic {
     static constexpr const char *Name = "paraboloid";
     static constexpr const char *ClassName = "Paraboloid";
     static ConicMirror::EccentricityRange eccentricity_range() {
-        return { 1.0, 1.0, true, true, 1.0, nullptr };
+        return { 1.0, 1.0, true, true, 1.0,
+                 ": the 'paraboloid' is the conic of eccentricity 1; below 1 is the "
+                 "'spheroid', above 1 the 'hyperboloid'" };
     }
 };
 } // namespace raycga

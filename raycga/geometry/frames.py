@@ -77,8 +77,8 @@ def similarity_scale(T) -> float:
 
 def f32_decimal(x: float) -> float:
     """A float32 value as the shortest decimal that rounds to it (``1.7``
-    for float32(1.7)): ``mi.traverse`` exposes float32 copies of the double
-    properties the plugins compute with, and scene files give short decimals.
+    for float32(1.7)): Mitsuba's ``to_world`` transforms are float32, and scene
+    files give short decimals (the plugins' own parameters come as doubles).
 
     >>> f32_decimal(float(np.float32(1.7)))
     1.7

@@ -129,17 +129,18 @@ def _pinhole(sensor, local_from_world, W, H, n=5):
 
 
 def _sensor_params(params) -> dict:
-    """The ``catadioptric`` sensor's parameters (``mi.traverse``) as plain values."""
+    """The ``catadioptric`` sensor's parameters (``mi.traverse``) as plain values:
+    the doubles the plugin computes with (``camera_position`` a float64 array),
+    and ``to_world`` (float32 in Mitsuba) as the nearest exact similarity."""
     out = {}
     keys = set(params.keys())
     for k in ("eccentricity", "semi_latus_rectum", "theta_min", "theta_max", "width", "fov"):
         if k in keys:
-            out[k] = f32_decimal(params[k])
+            out[k] = float(params[k])
     if "perspective" in keys:
         out["perspective"] = bool(params["perspective"])
     if "camera_position" in keys:
-        out["camera_position"] = np.array([f32_decimal(v) for v in
-                                           np.array(params["camera_position"], dtype=np.float64).ravel()])
+        out["camera_position"] = np.array(params["camera_position"], dtype=np.float64).ravel()
     out["to_world"] = clean_similarity(as_matrix4(params["to_world"]))
     return out
 
@@ -185,10 +186,10 @@ def camera(scene, sensor_index: int = 0) -> UnifiedCamera:
         mirror, mparams = found
         to_world = clean_similarity(as_matrix4(mparams["to_world"]))
         K_pin, R_pin, c = _pinhole(sensor, np.linalg.inv(to_world), W, H)
-        return camera_from_pinhole(f32_decimal(mparams["eccentricity"]),
-                                   f32_decimal(mparams["semi_latus_rectum"]), K_pin, R_pin, c,
-                                   (W, H), f32_decimal(mparams["theta_min"]),
-                                   f32_decimal(mparams["theta_max"]), to_world,
+        return camera_from_pinhole(float(mparams["eccentricity"]),
+                                   float(mparams["semi_latus_rectum"]), K_pin, R_pin, c,
+                                   (W, H), float(mparams["theta_min"]),
+                                   float(mparams["theta_max"]), to_world,
                                    rtol=1e-5, atol=1e-5)
 
     if kind != "OrthographicCamera":
@@ -223,8 +224,8 @@ def camera(scene, sensor_index: int = 0) -> UnifiedCamera:
     A = np.column_stack([Binv, -Binv @ C[:, 2]])
     try:
         return UnifiedCamera.para_from_plane_map(
-            f32_decimal(mparams["semi_latus_rectum"]), A, (W, H),
-            f32_decimal(mparams["theta_min"]), f32_decimal(mparams["theta_max"]),
+            float(mparams["semi_latus_rectum"]), A, (W, H),
+            float(mparams["theta_min"]), float(mparams["theta_max"]),
             local_from_world)
     except ValueError as e:
         raise SceneError(f"the orthographic camera and the paraboloid: {e}") from e

@@ -245,7 +245,7 @@ def test_traverse_exposes_the_parameters(variant, plugin, alpha, seed):
     params = mi.traverse(mi.load_dict(d))
     for key, value in (("eccentricity", m.alpha), ("semi_latus_rectum", m.ell),
                        ("theta_min", m.theta_min), ("theta_max", m.theta_max)):
-        assert float(params[key]) == float(F32(value)), key
+        assert float(params[key]) == float(value), key    # the doubles, not float32 copies
 
 
 @pytest.mark.parametrize("plugin,alpha", PLUGIN_ALPHAS + [
@@ -263,10 +263,12 @@ def test_defaults_are_the_pythons(variant, plugin, alpha):
     else:
         a = alpha
     m = ConicMirror(a)                                  # all defaults but alpha
-    assert float(params["semi_latus_rectum"]) == float(F32(m.ell))
-    assert float(params["theta_min"]) == float(F32(ConicMirror.default_theta_min_deg(a)))
-    assert float(params["theta_min"]) == float(F32(m.theta_min))
-    assert float(params["theta_max"]) == float(F32(m.theta_max)) == 180.0
+    assert float(params["semi_latus_rectum"]) == m.ell
+    # the same default rule in C++ and Python: equal to rounding of the double
+    assert float(params["theta_min"]) == pytest.approx(ConicMirror.default_theta_min_deg(a),
+                                                       rel=1e-15)
+    assert float(params["theta_min"]) == pytest.approx(m.theta_min, rel=1e-15)
+    assert float(params["theta_max"]) == m.theta_max == 180.0
 
 
 BAD = [("spheroid", 0.5, 1.0, -1.0, 180.0), ("paraboloid", 1.0, 1.0, 0.0, 180.0),
@@ -354,11 +356,13 @@ def _functions(level_text):
 
 
 # conic_mirror.h's struct ConicMirror: twinned (same name in the Python class)
-# and C++ only (reading properties and transforms, Mitsuba's traversal, the
-# float bounding box and the intersection record, which the Python has no use for)
+# and C++ only (reading properties and transforms, Mitsuba's traversal and the
+# parameters written through it, the float bounding box and the intersection
+# record, which the Python has no use for)
 MIRROR_TWINS = ["theta_limit", "default_theta_min_deg", "cos_min", "cos_max", "z_of_cos",
                 "polar_r", "patch_z", "unit_extent", "support", "surface_area"]
-MIRROR_CPP_ONLY = {"traverse", "patch", "read_eccentricity", "read", "set_to_world", "world_bbox"}
+MIRROR_CPP_ONLY = {"traverse", "patch", "read_eccentricity", "read", "set_to_world", "world_bbox",
+                   "check_eccentricity", "set", "changed", "committed", "update"}
 # conic.h's free functions: twinned (same name in raycga.geometry.mirror) and
 # C++ only (the intersection machinery)
 CONIC_TWINS = ["polar_radius", "sphere_to_conic", "conic_normal", "reflect"]

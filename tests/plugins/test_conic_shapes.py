@@ -216,10 +216,8 @@ def test01_create_and_traverse(variant, alpha):
                 "theta_min": theta_limit_deg(alpha) + 20, "theta_max": 150.0}
     for k, v in expected.items():
         assert k in p.keys(), k
-        assert p[k] == pytest.approx(v, rel=1e-6, abs=1e-6), k
-        assert p.flags(k) & int(mi.ParamFlags.ReadOnly), f"{k} should be read-only"
-        with pytest.raises(Exception, match="Read-Only"):
-            p[k] = v + 1.0
+        assert p[k] == v, k                 # the double the shape computes with
+        assert not p.flags(k) & int(mi.ParamFlags.ReadOnly), f"{k} should be writable"
 
 
 @pytest.mark.parametrize("plugin,alpha,tmin", [

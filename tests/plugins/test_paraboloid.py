@@ -198,10 +198,8 @@ def test01_create_and_traverse(variant):
                 "theta_max": 150.0}
     for k, v in expected.items():
         assert k in p.keys(), k
-        assert p[k] == pytest.approx(v), k
-        assert p.flags(k) & int(mi.ParamFlags.ReadOnly), f"{k} should be read-only"
-        with pytest.raises(Exception, match="Read-Only"):
-            p[k] = v + 1.0
+        assert p[k] == v, k                 # the double the shape computes with
+        assert not p.flags(k) & int(mi.ParamFlags.ReadOnly), f"{k} should be writable"
     # defaults: l = 1, theta in [45, 180]
     p = mi.traverse(mi.load_dict({"type": "paraboloid"}))
     assert (p["semi_latus_rectum"], p["theta_min"], p["theta_max"]) == (1.0, 45.0, 180.0)

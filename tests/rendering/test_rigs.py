@@ -392,8 +392,9 @@ def test_traverse_parameters(variant):
     assert "width" not in p.keys()
     np.testing.assert_allclose(np.array(p["camera_position"]).ravel(), [0, 0, -2.0], atol=1e-6)
     assert 0 < float(p["fov"]) < 180
-    for k in ("perspective", "fov", "camera_position"):
-        assert p.flags(k) & mi.ParamFlags.ReadOnly
+    assert p.flags("perspective") & mi.ParamFlags.ReadOnly      # the camera kind is fixed
+    for k in ("fov", "camera_position"):                          # writable (test_parameters.py)
+        assert not p.flags(k) & mi.ParamFlags.ReadOnly
     cam = load(None)                                   # alpha = 1: orthographic
     p = mi.traverse(cam)
     assert bool(p["perspective"]) is False and "fov" not in p.keys()
