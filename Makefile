@@ -58,6 +58,7 @@ bench: $(BUILT)
 	$(BIN)/python benchmarks/bench_cga.py
 	$(BIN)/python benchmarks/bench_deform.py
 	$(BIN)/python benchmarks/bench_mirrors.py
+	$(BIN)/python benchmarks/bench_dataset.py --frames 40 --render-frames 20
 
 clean:
 	rm -rf build $(VENV) raycga/plugins/*.so

@@ -20,10 +20,12 @@ import pytest
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 #: test folders of the Mitsuba layer and above
-MITSUBA_TESTS = {"plugins", "rendering", "apps"}
+MITSUBA_TESTS = {"plugins", "rendering", "apps", "datasets"}
 #: library modules that import Mitsuba (their doctests need it)
 MITSUBA_MODULES = ("raycga/rendering/", "raycga/apps/", "raycga/validation/run.py",
-                   "raycga/animation/trajectory.py")
+                   "raycga/animation/trajectory.py", "raycga/datasets/",
+                   "raycga/calibration/detect.py", "raycga/calibration/files.py",
+                   "raycga/calibration/scene.py", "raycga/calibration/views.py")
 VARIANT_FIXTURES = {"variant", "llvm"}
 
 

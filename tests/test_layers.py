@@ -4,7 +4,7 @@ stand at the top of files, and the math layers work without Mitsuba and Dr.Jit.
 
 Layers, from the bottom: the base modules (``raycga/__init__``, ``_llvm``, ``resources``, ``progress``,
 ``errors``, ``atomic``), ``cga``, ``geometry``, ``cameras``, ``rendering``,
-``validation``, ``animation``, ``apps``.
+``validation``, ``animation``, ``calibration``, ``datasets``, ``apps``.
 """
 from __future__ import annotations
 
@@ -17,7 +17,8 @@ from pathlib import Path
 import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "raycga"
-LAYERS = ["cga", "geometry", "cameras", "rendering", "validation", "animation", "apps"]
+LAYERS = ["cga", "geometry", "cameras", "rendering", "validation", "animation", "calibration",
+          "datasets", "apps"]
 BASE = {"raycga", "raycga._llvm", "raycga.errors", "raycga.atomic", "raycga.resources",
         "raycga.progress"}
 #: ``python -m raycga`` is the command line: the top layer

@@ -6,6 +6,8 @@
     raycga animate SCENE.xml -o OUTDIR [--keys KEYS] [--scheme S] [--frames N] [...]
     raycga deform [--out renders]
     raycga groundtruth SCENE.xml -o GT.exr [...]
+    raycga dataset MANIFEST.toml --out DIR [--dry-run] [--scheduler ADDR] [--workers N] [...]
+    raycga calibration --out DIR [--rig RIG] [--target checkerboard|squares] [--views N] [...]
     raycga plugin-dir
     raycga --version
 
@@ -34,6 +36,11 @@ from .. import __version__, plugin_dir
 from ..animation.motion import SCHEMES
 from ..animation.trajectory import render_trajectory
 from ..atomic import OutputSet, check_output_dir, check_output_file, signals_as_interrupts
+from ..calibration import (RIG_KINDS, TARGET_KINDS, make_target, make_view_set, rig_sensor,
+                           view_set_paths, write_view_set)
+from ..calibration.poses import DISTANCE, TILT
+from ..datasets import dry_run, run_dataset
+from ..datasets.engine import RECYCLE_AFTER
 from ..errors import (EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, EXIT_OK, EXIT_SIGINT,
                       Interrupted, RaycgaError, SceneError, UsageError)
 from ..rendering import outputs
@@ -70,6 +77,16 @@ def _positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a positive number, got '{text}'") from e
     if not (v > 0 and v < float("inf")):
         raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text}")
+    return v
+
+
+def _non_negative_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(f"expected a non-negative number, got '{text}'") from e
+    if not (v >= 0 and v < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a non-negative finite number, got {text}")
     return v
 
 
@@ -210,6 +227,39 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--frames", type=_positive_int, default=24, help="number of frames (default 24)")
     _add_render_options(a, sensor=False)
 
+    ds = command("dataset", help="render a dataset (rigs x scenes x trajectories, with ground "
+                 "truth) from a manifest, resumably, on Dask",
+                 description="Render the frames a TOML manifest names (raycga.datasets.manifest) "
+                 "into DIR: images, ground truth, poses, camera files, index.csv. A rerun "
+                 "keeps the complete frames and renders the rest. Exit 1 if frames failed "
+                 "(index.csv, failures.json).")
+    ds.add_argument("manifest", help="the dataset manifest (.toml; examples in "
+                    "raycga/datasets/examples/)")
+    ds.add_argument("--out", help="the dataset folder (created; resumed if it holds frames)")
+    ds.add_argument("--dry-run", action="store_true", help="print the number of frames and "
+                    "estimates of time and disk (the per-pixel cost model), render nothing")
+    ds.add_argument("--calibrate", action="store_true", help="with --dry-run: estimate from "
+                    "two frames rendered here instead of the cost model")
+    ds.add_argument("--scheduler", default="local", metavar="ADDR",
+                    help="'local' (default: a Dask LocalCluster on this machine), a Dask "
+                    "scheduler's address (tcp://HOST:PORT), or 'none' (in this process, no Dask)")
+    ds.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+                    help="worker processes of the LocalCluster (default: one per two cores)")
+    ds.add_argument("-t", "--threads-per-worker", "--threads", dest="threads",
+                    type=_positive_int, default=None, metavar="N",
+                    help="rendering threads of each worker (default: all cores)")
+    ds.add_argument("-m", "--mode", "--variant", dest="variant", default=None, metavar="VARIANT",
+                    help=f"Mitsuba variant (default: the manifest's, else {DEFAULT_VARIANT})")
+    ds.add_argument("--retries", type=int, default=2, metavar="N",
+                    help="retries of a frame after an unexpected error (default 2)")
+    ds.add_argument("--recycle-after", type=int, default=RECYCLE_AFTER, metavar="N",
+                    help=f"frames a Dask worker renders before a fresh process replaces it "
+                    f"(default {RECYCLE_AFTER}; 0: never)")
+    ds.add_argument("--verify", choices=("checksums", "sizes"), default="checksums",
+                    help="how a rerun checks the frames on disk: every file's SHA-256 "
+                    "(default) or the records and the files' sizes only (faster)")
+    ds.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+
     f = command("deform", help="render the mesh-deformation demos (paper section 3.5) to PNG")
     f.add_argument("--out", default="renders", help="output folder (default: renders)")
     f.add_argument("--spp", type=_positive_int, default=32, help="samples per pixel (default 32)")
@@ -217,6 +267,68 @@ def build_parser() -> argparse.ArgumentParser:
                    help="size of each panel (default 480x400)")
     _add_variant_and_threads(f)
     f.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+
+    c = command("calibration", help="render a calibration target at seeded poses in front of "
+                "a catadioptric rig, with the exact pixel of every corner (OpenCV, Kalibr, "
+                "JSON and CSV files)",
+                description="Put a checkerboard (or a grid of squares) at seeded random poses "
+                "that the rig sees, render each view through the exact catadioptric sensor and "
+                "write the views, the exact corners of every view (OpenCV object/image points "
+                "as .npz and .json, corners.csv, calibration.json), Kalibr's target file and, "
+                "for a central rig, the true camera model (camera.omnidir.json, "
+                ".opencv.yaml, .kalibr.yaml), all or nothing. Pixels in OpenCV's convention.")
+    c.add_argument("--out", required=True, help="output folder")
+    c.add_argument("--rig", choices=RIG_KINDS, default="para",
+                   help="the rig (default para; spherical and displaced are non-central)")
+    c.add_argument("--eccentricity", type=_positive_float, help="the mirror's eccentricity "
+                   "(hyper > 1, ellipsoidal in (0, 1), displaced; default the rig builder's)")
+    c.add_argument("--semi-latus-rectum", type=_positive_float, dest="semi_latus_rectum",
+                   help="the mirror's semi-latus rectum (spherical: its radius; default 1)")
+    c.add_argument("--theta-min", type=float, help="the mirror patch's smallest polar angle, deg")
+    c.add_argument("--theta-max", type=float, help="the mirror patch's largest polar angle, deg")
+    c.add_argument("--fov", type=_positive_float, help="the pinhole's horizontal field of view, "
+                   "deg (default: the mirror fills the image)")
+    c.add_argument("--camera-offset", type=float, nargs=3, metavar=("DX", "DY", "DZ"),
+                   help="move the camera off the second focus (hyper, ellipsoidal: then "
+                   "non-central; displaced: default 0.05 -0.03 -0.1)")
+    c.add_argument("--camera-distance", type=_positive_float,
+                   help="spherical: the camera's distance below the centre (default 4)")
+    c.add_argument("--target", choices=tuple(TARGET_KINDS), default="checkerboard",
+                   help="checkerboard (inner corners) or squares (a grid of black squares, "
+                   "their corners; no tags); default checkerboard")
+    c.add_argument("--rows", type=_positive_int, help="squares along the target's y "
+                   "(default 7 checkerboard, 5 squares)")
+    c.add_argument("--cols", type=_positive_int, help="squares along the target's x "
+                   "(default 9 checkerboard, 6 squares)")
+    c.add_argument("--square", type=_positive_float, help="the squares' side, world units "
+                   "(default 0.35)")
+    c.add_argument("--margin", type=_non_negative_float, help="the white border, world units "
+                   "(default one square)")
+    c.add_argument("--gap", type=_positive_float, help="squares: the white gap between "
+                   "squares, world units (default 0.3 squares)")
+    c.add_argument("--views", type=_positive_int, default=12, help="views (default 12)")
+    c.add_argument("--resolution", type=_resolution, default=(800, 800), metavar="WxH",
+                   help="image size (default 800x800)")
+    c.add_argument("--spp", type=_positive_int, default=16, help="samples per pixel (default 16)")
+    c.add_argument("--seed", type=int, default=0, help="seed of the poses, the render and the "
+                   "noise (default 0)")
+    c.add_argument("--distance", type=_positive_float, nargs=2, default=DISTANCE,
+                   metavar=("MIN", "MAX"), help="the target's distance from the mirror along "
+                   f"the viewing ray, world units (default {DISTANCE[0]:g} {DISTANCE[1]:g})")
+    c.add_argument("--tilt", type=_non_negative_float, nargs=2, default=TILT,
+                   metavar=("MIN", "MAX"), help="the target's tilt from facing the rig, deg "
+                   f"(default {TILT[0]:g} {TILT[1]:g})")
+    c.add_argument("--min-visible", type=_positive_float, default=1.0, metavar="F",
+                   help="fraction of the corners each view must see (default 1: every corner "
+                   "and the whole plate)")
+    c.add_argument("--noise", type=_non_negative_float, default=0.0, metavar="SIGMA",
+                   help="Gaussian sensor noise added to the render, linear units (white = 0.9; "
+                   "default 0)")
+    c.add_argument("--blur", type=_non_negative_float, default=0.0, metavar="SIGMA",
+                   help="Gaussian blur of the render, px (default 0)")
+    c.add_argument("--no-render", action="store_true", help="the ground truth only, no images")
+    _add_variant_and_threads(c)
+    c.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     return ap
 
 
@@ -345,6 +457,25 @@ def cmd_groundtruth(args) -> int:
     return EXIT_OK
 
 
+def cmd_dataset(args) -> int:
+    if args.dry_run:
+        print(dry_run(args.manifest, calibrate_frames=args.calibrate, variant=args.variant,
+                      threads=args.threads))
+        return EXIT_OK
+    if args.calibrate:
+        raise UsageError("--calibrate goes with --dry-run")
+    if not args.out:
+        raise UsageError("--out DIR is needed (the dataset folder), or --dry-run")
+    if args.retries < 0 or args.recycle_after < 0:
+        raise UsageError("--retries and --recycle-after must be >= 0")
+    summary = run_dataset(args.manifest, args.out, scheduler=args.scheduler,
+                          workers=args.workers, threads_per_worker=args.threads,
+                          variant=args.variant, progress=not args.quiet, retries=args.retries,
+                          recycle_after=args.recycle_after, verify=args.verify)
+    print(summary.line())
+    return EXIT_FAILED if summary.failed else EXIT_OK
+
+
 def cmd_deform(args) -> int:
     check_output_dir(args.out)
     if args.threads:
@@ -356,9 +487,40 @@ def cmd_deform(args) -> int:
     return EXIT_OK
 
 
-COMMANDS = {"render": cmd_render, "validate": cmd_validate, "demo": cmd_demo,
+def cmd_calibration(args) -> int:
+    out = check_output_dir(args.out, "--out")
+    for p in view_set_paths(out, args.views, not args.no_render):
+        check_output_file(p, "--out")
+    if args.seed < 0:
+        raise UsageError(f"--seed: expected a non-negative integer, got {args.seed}")
+    target = make_target(args.target, rows=args.rows, cols=args.cols, square=args.square,
+                         margin=args.margin, gap=args.gap)
+    R.set_variant(args.variant)
+    if args.threads:
+        R.set_thread_count(args.threads)
+    sensor = rig_sensor(args.rig, resolution=args.resolution, spp=args.spp,
+                        eccentricity=args.eccentricity, semi_latus_rectum=args.semi_latus_rectum,
+                        theta_min=args.theta_min, theta_max=args.theta_max, fov=args.fov,
+                        camera_offset=args.camera_offset, camera_distance=args.camera_distance)
+    prog = Progress(not args.quiet)
+    prog.stage(f"placing the {target.kind} in front of the {args.rig} rig")
+    vs = make_view_set(sensor, target, args.views, rig=args.rig, seed=args.seed,
+                       distance=args.distance, tilt=args.tilt, min_visible=args.min_visible,
+                       render=not args.no_render, spp=args.spp, noise=args.noise,
+                       blur=args.blur, progress=prog)
+    prog.stage(f"writing {out}")
+    paths = write_view_set(out, vs)
+    W, H = vs.resolution
+    print(f"wrote {len(paths)} files to {out}: {len(vs)} views of a {target.kind} "
+          f"({target.corner_count} corners) through the "
+          f"{'central' if vs.central else 'non-central'} {args.rig} rig, {W}x{H}"
+          + ("" if args.no_render else f", {vs.settings['spp']} spp"))
+    return EXIT_OK
+
+
+COMMANDS = {"render": cmd_render, "calibration": cmd_calibration, "validate": cmd_validate, "demo": cmd_demo,
             "plugin-dir": cmd_plugin_dir, "animate": cmd_animate, "deform": cmd_deform,
-            "groundtruth": cmd_groundtruth}
+            "groundtruth": cmd_groundtruth, "dataset": cmd_dataset}
 
 
 def main(argv=None) -> int:
