@@ -183,7 +183,7 @@ def _scene_file(scene: dict, scene_path: str | None) -> str | None:
         return None
     path = Path(shipped_scene(scene["source"]) if scene["shipped"] else scene_path or "")
     try:
-        sha = hashlib.sha256(path.read_bytes()).hexdigest()
+        sha = L.sha256_file(path)
     except OSError as e:
         raise RenderError(f"scene '{scene['id']}': cannot read '{path}' ({e})") from e
     if sha != scene["sha256"]:
