@@ -250,6 +250,7 @@ public:
         m_needs_sample_3 = false;
         setup_camera();
         m_mirror.set_to_world(PluginName, m_to_world.scalar().matrix);
+        set_pose_jit();
         m_committed = m_camera;
         m_to_world_committed = m_to_world.scalar();
     }
@@ -310,8 +311,10 @@ public:
             m_camera = m_committed;
             m_to_world = m_to_world_committed;
             setup_camera();                          // as it was: it passed before
+            set_pose_jit();
             throw;
         }
+        set_pose_jit();
         m_committed = m_camera;
         m_to_world_committed = m_to_world.scalar();
     }
@@ -361,7 +364,7 @@ public:
             Vector3f n = dr::normalize(patch.sheet_normal(p, dr::norm(p))),
                      r = raycga::reflect(d, n);
 
-            const auto &U2W = m_mirror.unit_to_world;
+            const auto &U2W = unit_to_world<Float>();
             ray.o = Point3f(U2W.point(dr::select(hit.valid, p, o)));
             ray.d = dr::normalize(U2W.vector(dr::select(hit.valid, r, d)));
             return { ray, dr::select(hit.valid, wav_weight, dr::zeros<Spectrum>()) };
@@ -398,7 +401,7 @@ public:
         if (m_side < 0.0)
             valid &= !meets_again(p, y, r, alpha, patch);
 
-        const auto &U2W = m_mirror.unit_to_world;
+        const auto &U2W = unit_to_world<Double>();
         Double3 o_w = U2W.point(dr::select(valid, p, o)),
                 d_w = dr::normalize(U2W.vector(dr::select(valid, r, d)));
         ray.o = Point3f(to_float(o_w.x()), to_float(o_w.y()), to_float(o_w.z()));
@@ -444,6 +447,26 @@ public:
 private:
     static Float to_float(const Double &x) { return Float(dr::float32_array_t<Double>(x)); }
 
+    /// The unit -> world map as sample_ray applies it to vectors of `Value`
+    /// (Float or Double): the mirror's own in scalar variants, its opaque
+    /// copy (m_u2w_float, m_u2w_double) in JIT ones.
+    template <typename Value> const auto &unit_to_world() const {
+        if constexpr (!dr::is_jit_v<Value>)
+            return m_mirror.unit_to_world;
+        else if constexpr (std::is_same_v<Value, Double>)
+            return m_u2w_double;
+        else
+            return m_u2w_float;
+    }
+
+    /// Copies m_mirror.unit_to_world into m_u2w_float and m_u2w_double (JIT
+    /// variants); called wherever unit_to_world changes.
+    void set_pose_jit() {
+        if constexpr (dr::is_jit_v<Float>) {
+            m_u2w_float = raycga::opaque_affine<Float>(m_mirror.unit_to_world);
+            m_u2w_double = raycga::opaque_affine<Double>(m_mirror.unit_to_world);
+        }
+    }
 
     /**
      * Whether the ray p + t r, p on the conic with sphere point y, meets the
@@ -636,6 +659,13 @@ private:
     };
 
     raycga::ConicMirror m_mirror;
+    /// m_mirror.unit_to_world for the traced code of a JIT variant, its
+    /// entries opaque variables (raycga::opaque_affine): rounded to float32
+    /// for the para-catadioptric camera, in double for the other rigs.  So
+    /// that a new pose (to_world) reuses the kernel sample_ray was traced into
+    /// instead of compiling one with the new entries as literals.
+    raycga::Affine<Float> m_u2w_float;
+    raycga::Affine<Double> m_u2w_double;
     bool m_perspective = false;
     Camera m_camera;
     Camera m_committed;             ///< m_camera as last accepted

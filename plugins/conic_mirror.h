@@ -43,9 +43,14 @@
 
 namespace raycga {
 
-/// A 4x4 affine map in double precision (world <-> unit space).
-struct Affine3d {
-    double m[3][4];
+/**
+ * A 4x4 affine map (world <-> unit space) with entries of type `Entry`:
+ * double (Affine3d, the mirror's own, applied to any Vector3 by broadcasting
+ * each entry, which in a JIT variant bakes it into the kernel as a literal),
+ * or a Dr.Jit array type (opaque_affine()).
+ */
+template <typename Entry> struct Affine {
+    Entry m[3][4];
 
     template <typename Vector3> Vector3 point(const Vector3 &p) const {
         using Value = dr::value_t<Vector3>;
@@ -61,6 +66,25 @@ struct Affine3d {
                          dr::fmadd(Value(m[r][1]), v.y(), Value(m[r][2]) * v.z()));
     }
 };
+
+/// The affine map in double precision: what the mirror computes with.
+using Affine3d = Affine<double>;
+
+/**
+ * `a` with each entry an opaque Dr.Jit variable of type `Value` (float32
+ * entries: the float32 roundings Affine3d::point() and vector() apply to
+ * float32 vectors, so the arithmetic is the same).  Exists so that traced
+ * code applying a map that changes with the pose (to_world) reads its entries
+ * from memory instead of baking them into the kernel as literals: the kernel
+ * traced at one pose is then reused at every other one, not compiled anew.
+ */
+template <typename Value> Affine<Value> opaque_affine(const Affine3d &a) {
+    Affine<Value> o;
+    for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 4; ++c)
+            o.m[r][c] = dr::opaque<Value>(a.m[r][c]);
+    return o;
+}
 
 /// Geometry of a conic mirror patch, as read from a plugin's properties.
 struct ConicMirror {

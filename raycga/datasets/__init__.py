@@ -15,6 +15,7 @@ From Python::
     print(dry_run("raycga/datasets/examples/para_lines.toml"))
     summary = run_dataset("raycga/datasets/examples/para_lines.toml", "data/para_lines")
     print(summary.line())
+    gt = frame_groundtruth("data/para_lines", read_index("data/para_lines")[0]["frame_id"])
 
 The shipped example manifests are in :data:`EXAMPLES` (installed with the
 package).
@@ -24,12 +25,13 @@ from __future__ import annotations
 from pathlib import Path
 
 from .engine import Summary, calibrate, dry_run, estimate, run_dataset
+from .frames import frame_groundtruth
 from .layout import INDEX_COLUMNS, read_index, verify_frame
 from .manifest import FORMAT, ManifestError, Plan, load_manifest, parse_manifest
 
 __all__ = ["run_dataset", "dry_run", "estimate", "calibrate", "Summary",
            "load_manifest", "parse_manifest", "Plan", "ManifestError", "FORMAT",
-           "read_index", "verify_frame", "INDEX_COLUMNS", "EXAMPLES"]
+           "read_index", "verify_frame", "frame_groundtruth", "INDEX_COLUMNS", "EXAMPLES"]
 
 #: The folder of the example manifests shipped with raycga.
 EXAMPLES = Path(__file__).resolve().parent / "examples"

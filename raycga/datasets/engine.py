@@ -74,7 +74,7 @@ from ..errors import OutputError, UsageError
 from ..progress import Progress
 from ..rendering import render as R
 from . import layout as L
-from .frames import render_frame, rig_description
+from .frames import render_frame, rig_description, write_rig_rays
 from .manifest import Plan, load_manifest, spec_sha256
 
 __all__ = ["run_dataset", "dry_run", "estimate", "calibrate", "plan_subset", "Summary",
@@ -170,9 +170,10 @@ def _write_if_changed(path: Path, data: bytes) -> None:
         write_text(path, data.decode())
 
 
-def _rig_files(plan: Plan, out: Path, variant: str, prog: Progress) -> dict:
-    """Write ``rigs/RIG.*`` for every rig the sequences use; returns
-    ``{rig: {suffix: sha256}}`` of the camera files and the descriptions."""
+def _rig_files(plan: Plan, out: Path, variant: str, prog: Progress) -> tuple[dict, dict]:
+    """Write ``rigs/RIG.*`` for every rig the sequences use (a file whose
+    bytes are already those is left alone); returns ``({rig: {"camera_files":
+    {suffix: sha256}, "rays": sha256 or None}}, {rig: description})``."""
     used = sorted({s.rig for s in plan.sequences})
     shas, descs = {}, {}
     for rig_id in used:
@@ -181,17 +182,32 @@ def _rig_files(plan: Plan, out: Path, variant: str, prog: Progress) -> dict:
         paths = L.rig_paths(rig_id)
         for suffix, text in files.items():
             _write_if_changed(out / paths[suffix], text.encode())
+        rays = None
+        if plan.groundtruth == "depth":
+            prog.stage(f"rig {rig_id}: its rays")
+            rays = write_rig_rays(plan.rigs[rig_id], variant, out / paths["rays"])
+        desc["rays"] = paths["rays"] if rays else None
         _write_if_changed(out / paths["json"],
                           (json.dumps(desc, indent=2, allow_nan=False) + "\n").encode())
-        shas[rig_id] = {s: hashlib.sha256(t.encode()).hexdigest() for s, t in files.items()}
+        shas[rig_id] = {"camera_files": {s: hashlib.sha256(t.encode()).hexdigest()
+                                         for s, t in files.items()}, "rays": rays}
         descs[rig_id] = desc
     return shas, descs
 
 
-def _specs(plan: Plan, variant: str, camera_shas: dict):
+def _with_rig_files(spec: dict, rig_shas: dict) -> dict:
+    """The frame's specification with its rig's files' checksums (a changed
+    rig file changes the frame)."""
+    spec["camera_files"] = rig_shas[spec["rig"]["id"]]["camera_files"]
+    if rig_shas[spec["rig"]["id"]]["rays"]:
+        spec["rig_rays"] = rig_shas[spec["rig"]["id"]]["rays"]
+    return spec
+
+
+def _specs(plan: Plan, variant: str, rig_shas: dict):
     out = []
     for spec in plan.frames(variant):
-        spec["camera_files"] = camera_shas[spec["rig"]["id"]]
+        _with_rig_files(spec, rig_shas)
         out.append((spec, spec_sha256(spec)))
     return out
 
@@ -326,8 +342,8 @@ def run_dataset(manifest, out, *, scheduler: str = "local", workers: int | None 
     out.mkdir(parents=True, exist_ok=True)
     with _dataset_lock(out):
         L.clear_staging(out)
-        camera_shas, descs = _rig_files(plan, out, variant, prog)
-        specs = _specs(plan, variant, camera_shas)
+        rig_shas, descs = _rig_files(plan, out, variant, prog)
+        specs = _specs(plan, variant, rig_shas)
         _write_if_changed(out / "manifest.toml", plan.text.encode())
         desc = L.describe(plan, variant, descs, len(specs))
         _write_if_changed(out / "dataset.json",
@@ -396,22 +412,26 @@ def run_dataset(manifest, out, *, scheduler: str = "local", workers: int | None 
 # ------------------------------------------------------------------ estimates
 
 #: The per-pixel cost model of :func:`estimate` (``--dry-run`` without
-#: ``--calibrate``), measured by ``benchmarks/bench_dataset.py --frames 40``
-#: on this project's 2-core machine (the para line scene, ``path`` of depth
-#: 3, llvm_ad_rgb, 1024^2, 16 spp; README: Datasets): render core-seconds per
-#: sample (0.83 s a frame on 2 cores), seconds per pixel of the ground truth
-#: (computed, written and checksummed: 2.5 s a frame) and of the image files
-#: (EXR and PNG: 0.24 s), bytes per pixel of each file: the ground truth's as
-#: measured (26 MB a frame), the images' at their bound (the EXR's RGB
+#: ``--calibrate``), measured by ``benchmarks/bench_dataset.py`` on this
+#: project's 2-core machine (the para line scene, ``path`` of depth 3,
+#: llvm_ad_rgb, 1024^2, 16 spp; README: Datasets): render core-seconds per
+#: sample, seconds per pixel of the image files (EXR and PNG, written and
+#: checksummed), of each frame's ground truth (``groundtruth`` "depth": the
+#: depth traced and written; "world": every layer, 26 MB a frame) and of a
+#: rig's rays (once per rig, "depth"), bytes per pixel of each file: the
+#: ground truth's as measured, the images' at their bound (the EXR's RGB
 #: float32 uncompressed, the PNG's 8-bit RGB; the line scene's compress to
-#: 0.17 and 0.04 B/px).  A loaded machine takes up to twice as long.
+#: 0.17 and 0.04 B/px), the depth's and the rays' uncompressed.  A loaded
+#: machine takes up to twice as long.
 COST_MODEL = {
     "render_core_seconds_per_sample": 1.0e-7,
-    "groundtruth_seconds_per_pixel": 2.4e-6,
     "files_seconds_per_pixel": 2.3e-7,
     "image_bytes_per_pixel": 12.0,
     "preview_bytes_per_pixel": 3.0,
-    "groundtruth_bytes_per_pixel": 25.2,
+    "groundtruth_seconds_per_pixel": {"depth": 1.4e-7, "world": 2.4e-6},
+    "groundtruth_bytes_per_pixel": {"depth": 4.0, "world": 25.2},
+    "rays_seconds_per_pixel": 2.0e-6,
+    "rays_bytes_per_pixel": 52.0,
 }
 
 
@@ -426,10 +446,18 @@ def estimate(plan: Plan, calibration: dict | None = None, cores: int | None = No
     """
     cores = cores or os.cpu_count() or 1
     c = dict(COST_MODEL)
+    mode = plan.groundtruth
+    for k in ("groundtruth_seconds_per_pixel", "groundtruth_bytes_per_pixel"):
+        c[k] = c[k][mode] if mode else 0.0
     if calibration:
         c.update(calibration["model"])
     frames = pixels = samples = 0
     seconds = disk = 0.0
+    if mode == "depth":                        # each rig's rays, once
+        for rig_id in sorted({s.rig for s in plan.sequences}):
+            W, H = plan.rigs[rig_id].resolution
+            seconds += W * H * c["rays_seconds_per_pixel"]
+            disk += W * H * c["rays_bytes_per_pixel"]
     for seq in plan.sequences:
         n = plan.trajectories[seq.trajectory].frames
         W, H = plan.rigs[seq.rig].resolution
@@ -440,9 +468,8 @@ def estimate(plan: Plan, calibration: dict | None = None, cores: int | None = No
         per = px * plan.spp * c["render_core_seconds_per_sample"] / cores + \
             px * c["files_seconds_per_pixel"]
         b = px * (c["image_bytes_per_pixel"] + c["preview_bytes_per_pixel"])
-        if plan.groundtruth:
-            per += px * c["groundtruth_seconds_per_pixel"]
-            b += px * c["groundtruth_bytes_per_pixel"]
+        per += px * c["groundtruth_seconds_per_pixel"]
+        b += px * c["groundtruth_bytes_per_pixel"]
         seconds += n * per
         disk += n * b
     return {"frames": frames, "sequences": len(plan.sequences), "pixels": pixels,
@@ -467,10 +494,14 @@ def calibrate(plan: Plan, variant: str | None = None, threads: int | None = None
     specs = [s for s in plan.frames(variant) if s["sequence"] == seq.id][:2]
     with tempfile.TemporaryDirectory(prefix="raycga-calibration-") as name:
         tmp = Path(name)
-        camera_shas, _ = _rig_files(plan_subset(plan, seq), tmp, variant, Progress(False))
+        t_rig = time.perf_counter()
+        rig_shas, _ = _rig_files(plan_subset(plan, seq), tmp, variant, Progress(False))
+        t_rig = time.perf_counter() - t_rig
+        rays = tmp / L.rig_paths(seq.rig)["rays"]
+        rays_bytes = rays.stat().st_size if rays.is_file() else 0
         result = None
         for spec in specs:
-            spec["camera_files"] = camera_shas[seq.rig]
+            _with_rig_files(spec, rig_shas)
             result = render_frame({"spec": spec, "spec_sha256": spec_sha256(spec),
                                    "root": str(tmp), "scene_path": plan.scenes[seq.scene].path,
                                    "threads": threads})
@@ -485,7 +516,11 @@ def calibrate(plan: Plan, variant: str | None = None, threads: int | None = None
              # (the ground truth's checksum is counted with the files)
              "image_bytes_per_pixel": files["image"]["bytes"] / px,
              "preview_bytes_per_pixel": files["preview"]["bytes"] / px,
-             "groundtruth_bytes_per_pixel": files.get("groundtruth", {"bytes": 0})["bytes"] / px}
+             "groundtruth_bytes_per_pixel": sum(files.get(role, {"bytes": 0})["bytes"]
+                                                for role in ("depth", "groundtruth")) / px,
+             # the rig's files, its rays with them: a bound of the rays' time
+             "rays_seconds_per_pixel": t_rig / px if rays_bytes else 0.0,
+             "rays_bytes_per_pixel": rays_bytes / px}
     return {"model": model, "what": f"frame {specs[-1]['frame_id']} rendered here ({W}x{H}, "
                                     f"{plan.spp} spp: render {s['render']:.2f} s, ground truth "
                                     f"{s.get('groundtruth', 0.0):.2f} s), scaled by pixels and "

@@ -46,19 +46,21 @@ import psutil
 
 from .. import __version__
 from ..animation.trajectory import camera_model
-from ..atomic import OutputSet
+from ..atomic import OutputSet, temporary_folder
 from ..cameras import camera_files
-from ..errors import RaycgaError, RenderError
+from ..errors import RaycgaError, RenderError, UsageError
 from ..rendering import outputs
 from ..rendering import render as R
 from ..rendering import rigs as rig_builders
-from ..rendering.groundtruth import write_groundtruth
+from ..rendering.groundtruth import (DEPTH_LAYERS, LAYERS, RAY_LAYERS, pose_rays,
+                                     read_groundtruth, sensor_depth, viewing_rays,
+                                     write_groundtruth, write_layers)
 from . import layout as L
 from .manifest import RigVariant
 from .scenes import compose, load_content, shipped_scene
 
 __all__ = ["render_frame", "rendered_frames", "current_frame", "Posed", "rig_description",
-           "MAX_CACHED", "clear_caches"]
+           "write_rig_rays", "frame_groundtruth", "MAX_CACHED", "clear_caches"]
 
 #: Rigs in scenes a worker process keeps loaded.
 MAX_CACHED = 2
@@ -222,13 +224,89 @@ def _camera_bytes(root: Path, spec: dict) -> dict:
     return out
 
 
+def _rays_file(root: Path, spec: dict) -> Path:
+    """``rigs/RIG.rays.exr`` of the frame's rig, checked against its specification."""
+    path = root / L.rig_paths(spec["rig"]["id"])["rays"]
+    try:
+        sha = L.sha256_file(path)
+    except OSError as e:
+        raise RenderError(f"the rig's rays '{path}' cannot be read ({e}): rerun to "
+                          "rewrite the rig files") from e
+    if sha != spec["rig_rays"]:
+        raise RenderError(f"'{path}' is not the rig's rays the plan names (its checksum "
+                          "differs): rerun to rewrite the rig files")
+    return path
+
+
+def write_rig_rays(rig: RigVariant, variant: str, path: str | os.PathLike) -> str:
+    """Write ``rigs/RIG.rays.exr``: the rig's :func:`raycga.rendering.groundtruth.viewing_rays`
+    at the identity pose (the sensor's ``to_world`` its size, ``diag(scale,
+    scale, scale, 1)``: the rig's frame, world units), atomically, unless the
+    file holds those bytes already; returns its SHA-256."""
+    R.set_variant(variant)
+    sensor = rig.sensor(spp=1)
+    exact = dict(sensor, to_world=_to_world(np.diag([rig.scale, rig.scale, rig.scale, 1.0])))
+    try:
+        scene = mi.load_dict({"type": "scene", "sensor": exact})
+    except Exception as e:                 # Mitsuba's plain exceptions
+        raise RenderError(f"rig '{rig.id}': {str(e).strip()}") from e
+    rays = viewing_rays(scene)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with temporary_folder(path) as folder:
+        tmp = Path(folder) / path.name
+        write_layers(tmp, rays, RAY_LAYERS)
+        sha = L.sha256_file(tmp)
+        if not (path.is_file() and L.sha256_file(path) == sha):
+            os.replace(tmp, path)
+    return sha
+
+
+def _record(root: Path, frame) -> dict:
+    fid = frame if isinstance(frame, str) else frame["frame_id"]
+    seq, _, num = fid.partition("/")
+    path = root / L.record_path({"sequence": seq, "frame": int(num) if num.isdigit() else -1})
+    if not num.isdigit() or not path.is_file():
+        raise UsageError(f"'{root}' has no complete frame '{fid}' (no record {path.name})")
+    return json.loads(path.read_text())
+
+
+def frame_groundtruth(root: str | os.PathLike, frame) -> dict:
+    """Every ground-truth layer of a dataset's frame, in world coordinates:
+    the dict of :func:`raycga.rendering.groundtruth.groundtruth` (float32).
+
+    ``frame`` is a frame id (``SEQ/NNNNNN``, an ``index.csv`` row's
+    ``frame_id``) or its record.  With ``groundtruth = "depth"`` the rig's
+    rays (``rigs/RIG.rays.exr``, checked against the frame's specification)
+    moved by the frame's pose (:func:`raycga.rendering.groundtruth.pose_rays`)
+    and the frame's depth; with ``"world"`` the frame's ``.gt.exr``.
+    """
+    root = Path(root)
+    record = _record(root, frame)
+    spec, files = record["spec"], record["files"]
+    if spec["groundtruth"] == "world":
+        return read_groundtruth(root / files["groundtruth"]["path"])
+    if spec["groundtruth"] != "depth":
+        raise UsageError(f"frame '{spec['frame_id']}' of '{root}' has no ground truth "
+                         "(its dataset's groundtruth is false)")
+    rays = read_groundtruth(_rays_file(root, spec), RAY_LAYERS)
+    rays["depth"] = read_groundtruth(root / files["depth"]["path"], DEPTH_LAYERS)["depth"]
+    posed = pose_rays(rays, spec["pose"])
+    return {k: posed[k] for k in LAYERS}
+
+
 def _write(root: Path, spec: dict, spec_sha: str, posed: Posed, img, cameras: dict, clock):
     """Every file of the frame, its record last, in one OutputSet."""
     paths = L.frame_paths(spec)
     with OutputSet() as out:
         outputs.write_render(posed.scene, img, root / paths["image"], camera=False, out=out)
         clock("write")
-        if spec["groundtruth"]:
+        if spec["groundtruth"] == "depth":
+            depth = sensor_depth(posed.gt_scene)
+            write_layers(out.staged(root / paths["depth"]), {"depth": depth}, DEPTH_LAYERS)
+            out.add(root / paths["depth"], None)
+            clock("groundtruth")
+        elif spec["groundtruth"] == "world":
             write_groundtruth(posed.gt_scene, out.staged(root / paths["groundtruth"]))
             out.add(root / paths["groundtruth"], None)
             clock("groundtruth")

@@ -13,10 +13,15 @@ Layout of ``DIR`` (``raycga dataset MANIFEST --out DIR``)::
     DIR/rigs/RIG.json           each rig: builder, values, sensor, camera model
     DIR/rigs/RIG.omnidir.json   a central rig's camera files, in the rig's frame
          RIG.opencv.yaml, RIG.kalibr.yaml
+    DIR/rigs/RIG.rays.exr       the rig's ground-truth rays, in the rig's frame: every
+                                layer of raycga.rendering.groundtruth but depth
+                                (groundtruth "depth", the default)
     DIR/frames/SEQ/groundtruth.txt   the sequence's poses (TUM), its complete frames
     DIR/frames/SEQ/NNNNNN.exr        the image (every channel of the film, float32)
                       NNNNNN.png        its 8-bit sRGB preview
-                      NNNNNN.gt.exr     the ground-truth layers (raycga.rendering.groundtruth)
+                      NNNNNN.depth.exr  the depth along the rig's rays, posed (groundtruth
+                                        "depth"; frame_groundtruth gives every layer)
+                      NNNNNN.gt.exr     every ground-truth layer, world (groundtruth "world")
                       NNNNNN.pose.txt   the pose (one TUM line)
                       NNNNNN.omnidir.json, .opencv.yaml, .kalibr.yaml   the rig's camera
                                         files (central rigs; the bytes of rigs/RIG.*)
@@ -46,6 +51,7 @@ from .. import __version__
 from ..atomic import write_text
 from ..cameras import CAMERA_FILE_SUFFIXES
 from ..rendering.groundtruth import CHANNELS as GROUNDTRUTH_CHANNELS
+from ..rendering.groundtruth import DEPTH_LAYERS, RAY_LAYERS
 
 __all__ = ["DATASET_FORMAT", "FRAME_FORMAT", "ROLES", "CAMERA_ROLES", "INDEX_COLUMNS", "VERIFY",
            "frame_stem", "frame_paths", "record_path", "sha256_file", "verify_frame",
@@ -53,15 +59,16 @@ __all__ = ["DATASET_FORMAT", "FRAME_FORMAT", "ROLES", "CAMERA_ROLES", "INDEX_COL
            "clear_staging", "rig_paths"]
 
 #: The ``format`` tag and version of ``dataset.json`` and of the frame records.
-DATASET_FORMAT = ("raycga.dataset", 1)
-FRAME_FORMAT = ("raycga.dataset-frame", 1)
+DATASET_FORMAT = ("raycga.dataset", 2)
+FRAME_FORMAT = ("raycga.dataset-frame", 2)
 
 #: A central rig's camera files, by suffix -> their role (index column).
 CAMERA_ROLES = {".omnidir.json": "omnidir", ".opencv.yaml": "opencv", ".kalibr.yaml": "kalibr"}
 assert tuple(CAMERA_ROLES) == CAMERA_FILE_SUFFIXES
 
 #: Every file a frame may have, by role -> suffix (the record, ``.json``, names them).
-ROLES = {"image": ".exr", "preview": ".png", "groundtruth": ".gt.exr", "pose": ".pose.txt",
+ROLES = {"image": ".exr", "preview": ".png", "depth": ".depth.exr", "groundtruth": ".gt.exr",
+         "pose": ".pose.txt",
          **{role: suffix for suffix, role in CAMERA_ROLES.items()}}
 RECORD_SUFFIX = ".json"
 
@@ -81,8 +88,9 @@ INDEX_COLUMNS = {
     "qx": "the pose: world-from-rig rotation, Hamilton unit quaternion, scalar last",
     "qy": "", "qz": "", "qw": "",
     "pose_scale": "the pose's uniform scale (1 but for dilating key poses)",
-    "seed": "the frame's render seed (0..65535): pass i of the render is seeded "
-            "seed * 65536 + i",
+    "seed": "the frame's render seed (0 .. 2^32 - 1, distinct within the dataset): pass i "
+            "of the render is seeded raycga.rendering.render.pass_seed(seed, i) (seed * 65536 + "
+            "i below 2^16)",
     "spp": "samples per pixel asked for",
     "variant": "the Mitsuba variant rendered in",
     **{role: f"path of the frame's {role} file, relative to the dataset folder (empty: none)"
@@ -107,7 +115,8 @@ def frame_stem(spec: dict) -> str:
 def frame_paths(spec: dict) -> dict:
     """The files a frame has, by role, relative to the dataset folder."""
     stem = frame_stem(spec)
-    roles = ["image", "preview"] + (["groundtruth"] if spec["groundtruth"] else []) + ["pose"]
+    gt = {"depth": ["depth"], "world": ["groundtruth"]}.get(spec["groundtruth"], [])
+    roles = ["image", "preview"] + gt + ["pose"]
     roles += [CAMERA_ROLES[s] for s in spec.get("camera_files", {})]
     return {role: stem + ROLES[role] for role in roles}
 
@@ -117,8 +126,8 @@ def record_path(spec: dict) -> str:
 
 
 def rig_paths(rig_id: str) -> dict:
-    """A rig's files in ``rigs/``: ``{"json": ..., ".omnidir.json": ..., ...}``."""
-    return {"json": f"rigs/{rig_id}.json",
+    """A rig's files in ``rigs/``: ``{"json": ..., "rays": ..., ".omnidir.json": ..., ...}``."""
+    return {"json": f"rigs/{rig_id}.json", "rays": f"rigs/{rig_id}.rays.exr",
             **{s: f"rigs/{rig_id}{s}" for s in CAMERA_FILE_SUFFIXES}}
 
 
@@ -241,15 +250,26 @@ CONVENTIONS = {
              "NNNNNN.png: the colour as 8-bit sRGB (a preview, clipped). Pixel (u, v) = "
              "(column, row); the top-left corner of pixel (0, 0) is (0, 0), its centre "
              "(0.5, 0.5).",
-    "groundtruth": "NNNNNN.gt.exr (raycga.rendering.groundtruth): at every pixel centre, the "
-                   "rig's own viewing ray after the mirror and what it meets, float32: "
-                   "ray_o.XYZ (the mirror hit, world), ray_d.XYZ (unit direction, world), "
-                   "mirror.XYZ (the hit in the mirror's local frame), normal.XYZ (the "
-                   "mirror's unit normal, world, away from the focus), depth.Y (distance "
-                   "along ray_d to the first surface of the scene, world units; +inf where "
-                   "nothing), mask.Y (1 where the pixel sees the mirror); where mask is 0 the "
-                   "rays are 0 and depth +inf. On the shape path the ground truth is the "
-                   "exact sensor's of the same rig, in the scene without the mirror shape.",
+    "groundtruth": "At every pixel centre, the rig's own viewing ray after the mirror and "
+                   "what it meets, float32 (raycga.rendering.groundtruth): ray_o.XYZ (the "
+                   "mirror hit), ray_d.XYZ (unit direction), mirror.XYZ (the hit in the "
+                   "mirror's local frame), normal.XYZ (the mirror's unit normal, away from the "
+                   "focus), depth.Y (distance along ray_d to the first surface of the scene, "
+                   "world units; +inf where nothing), mask.Y (1 where the pixel sees the "
+                   "mirror); where mask is 0 the rays are 0 and depth +inf. With groundtruth "
+                   "'depth' (the default) the layers but depth are the rig's, once, in the "
+                   "rig's frame (rigs/RIG.rays.exr: the rig at the identity pose), and each "
+                   "frame has NNNNNN.depth.exr: the depth along the posed sensor's own rays "
+                   "(those it rendered the frame with). raycga.datasets.frame_groundtruth(DIR, "
+                   "FRAME_ID) gives every layer in world coordinates: the rig's rays moved by "
+                   "the frame's pose (raycga.rendering.groundtruth.pose_rays: ray_o as points, "
+                   "ray_d and normal as directions, in float64, rounded to float32 once; the "
+                   "sensor's own rays up to that rounding) and the depth. With 'world' each "
+                   "frame has NNNNNN.gt.exr, every layer in world coordinates from the posed "
+                   "sensor itself (as raycga groundtruth writes; its depth the same, bit for "
+                   "bit). "
+                   "On the shape path the ground truth is the exact sensor's of the same rig, "
+                   "in the scene without the mirror shape.",
     "rig_frame": "The rig's frame: the mirror frame (origin at the focus, the single "
                  "viewpoint of a central rig; +z the mirror axis from the vertex through the "
                  "focus; image column u grows with +x, row v with +y, or -y for the "
@@ -273,10 +293,13 @@ CONVENTIONS = {
                     "files say so).",
     "noncentral": "Rigs without a single viewpoint (displaced cameras, the spherical mirror, "
                   "a perspective camera below a paraboloid) have no camera files: their "
-                  "model is the per-pixel rays of the ground truth (ray_o, ray_d, world "
-                  "coordinates of the frame).",
-    "seeds": "Every frame's seed is the first 16 bits of sha256('DATASET_SEED:FRAME_ID') "
-             "(raycga.datasets.manifest.frame_seed); the same manifest gives the same "
+                  "model is the per-pixel rays of the ground truth: rigs/RIG.rays.exr "
+                  "(ray_o, ray_d in the rig's frame; groundtruth 'depth') or each frame's "
+                  "NNNNNN.gt.exr (world; groundtruth 'world').",
+    "seeds": "Every frame's seed is the first 32 bits of sha256('DATASET_SEED:FRAME_ID'), "
+             "or where two frames' collide, of sha256('DATASET_SEED:FRAME_ID:K') for the "
+             "first K that makes it distinct, frame ids in sorted order "
+             "(raycga.datasets.manifest.frame_seeds); the same manifest gives the same "
              "images, bit for bit, on any number of workers and threads.",
     "checksums": "SHA-256 of each file's bytes, in the frame's record (NNNNNN.json: "
                  "files.ROLE.sha256, .bytes) and in index.csv (ROLE_sha256).",
@@ -302,7 +325,11 @@ def describe(plan, variant: str, rigs: dict, frames: int) -> dict:
         "trajectories": {k: {"kind": t.kind, "frames": t.frames, "scheme": t.scheme,
                              "times": [float(x) for x in t.times]}
                          for k, t in plan.trajectories.items()},
-        "groundtruth_channels": list(GROUNDTRUTH_CHANNELS),
+        "groundtruth_channels": {"rays": [f"{k}.{c}" for k, cs in RAY_LAYERS.items()
+                                          for c in cs],
+                                 "depth": [f"{k}.{c}" for k, cs in DEPTH_LAYERS.items()
+                                           for c in cs],
+                                 "groundtruth": list(GROUNDTRUTH_CHANNELS)},
         "files": {role: f"frames/SEQ/NNNNNN{suffix}" for role, suffix in ROLES.items()},
         "record": "frames/SEQ/NNNNNN.json",
         "index_columns": INDEX_COLUMNS,
@@ -322,7 +349,8 @@ def readme(desc: dict) -> str:
     lines += [f"- `{desc['record']}`: the frame's record (specification, checksums)",
               "- `index.csv`: one row per frame (columns below)",
               "- `failures.json`: the frames that failed and why",
-              "- `rigs/RIG.json` (and a central rig's camera files): each rig", "",
+              "- `rigs/RIG.json` (and a central rig's camera files, and its rays "
+              "`rigs/RIG.rays.exr`): each rig", "",
               "## Conventions", ""]
     lines += [f"- **{k}**: {v}" for k, v in desc["conventions"].items()]
     lines += ["", "## index.csv", ""]

@@ -21,7 +21,8 @@ Format (``format = 1``)
     spp = 16                       # samples per pixel (default 16)
     resolution = 256               # default for rigs without one: N or [W, H] (default 512)
     variant = "llvm_ad_rgb"        # default Mitsuba variant (the CLI's -m overrides it)
-    groundtruth = true             # write the ground-truth layers (default true)
+    groundtruth = true             # true/"depth" (default): the rig's rays once, each frame's
+                                   # depth; "world": each frame's whole ground truth; false
     combine = "product"            # "product" (default) or "list" (then [[sequences]])
     integrator = { type = "path", max_depth = 3 }   # for scenes without an integrator
 
@@ -90,8 +91,9 @@ variant id for itself).  Relative paths are relative to the manifest's
 folder.
 
 Determinism: every frame's seed is :func:`frame_seed` of the dataset's seed
-and the frame's id (stable when frames are added to or removed from the
-manifest); random trajectories and procedural scenes draw from
+and the frame's id, 32 bits, made distinct within the dataset
+(:func:`frame_seeds`; stable when frames are added to or removed from the
+manifest, but where two first choices collide); random trajectories and procedural scenes draw from
 ``numpy.random.default_rng(seed)`` in a documented order.
 """
 from __future__ import annotations
@@ -107,6 +109,7 @@ from dataclasses import dataclass, field
 from numbers import Integral, Real
 from pathlib import Path
 
+import mitsuba as mi
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -123,7 +126,7 @@ from ..rendering.render import DEFAULT_VARIANT
 from . import scenes as scene_sources
 
 __all__ = ["FORMAT", "ManifestError", "Plan", "RigVariant", "SceneVariant", "Trajectory",
-           "Sequence", "load_manifest", "parse_manifest", "expand", "frame_seed",
+           "Sequence", "load_manifest", "parse_manifest", "expand", "frame_seed", "frame_seeds",
            "random_poses", "spec_sha256", "BUILDERS"]
 
 #: The manifest format this module reads.
@@ -139,6 +142,12 @@ RIG_KEYS = ("name", "builder", "path", "material", "scale", "displace")
 RESERVED = ("to_world", "spp")
 #: Vector parameters: a flat list of this many numbers is one value.
 VECTORS = {"camera_position": 3, "camera_offset": 3, "displace": 3, "resolution": 2}
+
+#: The ``groundtruth`` values and what each writes: ``"depth"`` (``true``, the
+#: default): the rig's rays once (``rigs/RIG.rays.exr``) and every frame's
+#: depth; ``"world"``: every frame's whole ground truth in world coordinates
+#: (``NNNNNN.gt.exr``, as ``raycga groundtruth`` writes); ``false``: none.
+GROUNDTRUTH = {True: "depth", "depth": "depth", "world": "world", False: False}
 
 DATASET_KEYS = ("name", "seed", "spp", "resolution", "variant", "groundtruth", "combine",
                 "integrator")
@@ -254,21 +263,45 @@ def spec_sha256(spec: dict) -> str:
     return hashlib.sha256(_canonical(spec).encode()).hexdigest()
 
 
-def frame_seed(dataset_seed: int, frame_id: str) -> int:
-    """The seed of one frame: the first 16 bits of
-    ``sha256(f"{dataset_seed}:{frame_id}")``, in [0, 65535] (the seeds
-    :func:`raycga.rendering.render.render_image` takes: it seeds pass ``i``
-    with ``seed * 65536 + i``).  It depends on the frame's own identity only,
-    so a frame keeps its seed when others are added or removed; two frames
-    may share a seed (their poses differ).
+def frame_seed(dataset_seed: int, frame_id: str, attempt: int = 0, bits: int = 32) -> int:
+    """A frame's first-choice seed (``attempt`` 0): the first ``bits`` (32)
+    bits of ``sha256(f"{dataset_seed}:{frame_id}")``, in [0, 2**32) (what
+    :func:`raycga.rendering.render.render_image` takes,
+    :func:`raycga.rendering.render.pass_seed`); ``attempt`` k > 0 hashes
+    ``f"{dataset_seed}:{frame_id}:{k}"`` instead (:func:`frame_seeds`).
 
     >>> frame_seed(0, "para__lines__orbit/000000") == frame_seed(0, "para__lines__orbit/000000")
     True
-    >>> 0 <= frame_seed(7, "a/000001") < 65536
+    >>> 0 <= frame_seed(7, "a/000001") < 2**32
     True
     """
-    h = hashlib.sha256(f"{int(dataset_seed)}:{frame_id}".encode()).digest()
-    return int.from_bytes(h[:2], "big")
+    text = f"{int(dataset_seed)}:{frame_id}" + (f":{int(attempt)}" if attempt else "")
+    h = int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "big")
+    return h >> (64 - int(bits))
+
+
+def frame_seeds(dataset_seed: int, frame_ids, bits: int = 32) -> dict:
+    """Every frame's seed, distinct: frame ids in sorted order, each takes
+    its first :func:`frame_seed` attempt that no earlier one took.  A frame's
+    seed depends on its own id, and on the others' only where two first
+    choices collide (for n frames, about n^2 / 2^33 collisions: 0.01 at
+    10^4 frames); ``bits`` (below 32) is for tests.
+
+    >>> s = frame_seeds(1, [f"a/{k:06d}" for k in range(30)], bits=5)
+    >>> len(set(s.values())), max(s.values()) < 32
+    (30, True)
+    """
+    ids = sorted(set(frame_ids))
+    taken, out = set(), {}
+    if len(ids) > 2 ** int(bits):
+        raise UsageError(f"{len(ids)} frames cannot have distinct {bits}-bit seeds")
+    for fid in ids:
+        k = 0
+        while (seed := frame_seed(dataset_seed, fid, k, bits)) in taken:
+            k += 1
+        taken.add(seed)
+        out[fid] = seed
+    return out
 
 
 # ------------------------------------------------------------------ parts
@@ -369,7 +402,7 @@ class Plan:
     seed: int
     spp: int
     variant: str
-    groundtruth: bool
+    groundtruth: str | bool        # "depth", "world" or False (GROUNDTRUTH)
     integrator: dict
     rigs: dict[str, RigVariant]
     scenes: dict[str, SceneVariant]
@@ -385,6 +418,8 @@ class Plan:
         JSON values; :func:`spec_sha256` identifies each).  ``variant``
         overrides the manifest's."""
         variant = variant or self.variant
+        seeds = frame_seeds(self.seed, [f"{seq.id}/{k:06d}" for seq in self.sequences
+                                        for k in range(self.trajectories[seq.trajectory].frames)])
         for seq in self.sequences:
             traj = self.trajectories[seq.trajectory]
             rig = self.rigs[seq.rig].identity()
@@ -395,7 +430,7 @@ class Plan:
                        "rig": rig, "scene": scene, "trajectory": seq.trajectory,
                        "timestamp": float(traj.times[k]),
                        "pose": np.asarray(traj.matrices[k], dtype=np.float64).tolist(),
-                       "tum": traj.tum[k], "seed": frame_seed(self.seed, fid),
+                       "tum": traj.tum[k], "seed": seeds[fid],
                        "spp": self.spp, "variant": variant, "groundtruth": self.groundtruth,
                        "integrator": self.integrator}
 
@@ -487,9 +522,10 @@ def _dataset(doc, w) -> dict:
         raise w.error(f"dataset.variant: expected a Mitsuba variant name, got {variant!r}")
     out["variant"] = variant
     gt = d.get("groundtruth", True)
-    if not isinstance(gt, bool):
-        raise w.error(f"dataset.groundtruth: expected true or false, got {gt!r}")
-    out["groundtruth"] = gt
+    if not (isinstance(gt, bool) or isinstance(gt, str) and gt in GROUNDTRUTH):
+        raise w.error(f"dataset.groundtruth: expected true, false, \"depth\" or \"world\", "
+                      f"got {gt!r}")
+    out["groundtruth"] = GROUNDTRUTH[gt]
     combine = d.get("combine", "product")
     if combine not in ("product", "list"):
         raise w.error(f"dataset.combine: expected \"product\" or \"list\", got {combine!r}")
@@ -509,6 +545,27 @@ def _integrator(v, where, w):
 def _builder_params(builder: str) -> list[str]:
     sig = inspect.signature(BUILDERS[builder])
     return [p for p in sig.parameters if p not in RESERVED]
+
+
+def _check_shape_rig(sensor: dict, material: str, where: str, w) -> None:
+    """The shape path's parts of a rig (:func:`raycga.rendering.rigs.shape_rig`),
+    loaded in ``scalar_rgb`` (a variant set before is set again after): the
+    mirror shape with its conductor, so that a material Mitsuba does not know,
+    or a rig the shape plugins refuse, is the manifest's error, not every
+    frame's."""
+    before = mi.variant()
+    try:
+        mi.set_variant("scalar_rgb")
+        parts = rig_builders.shape_rig(sensor, material=material)
+        mi.load_dict({"type": "scene", "sensor": parts["camera"], "mirror": parts["mirror"]})
+    except Exception as e:               # the builders' ValueError, Mitsuba's plain errors
+        msg = str(e).strip().splitlines()[-1] if str(e).strip() else type(e).__name__
+        key = "material" if "material" in msg or "/ior/" in msg else "path"
+        raise w.error(f"{where}.{key}: the shape path cannot be built "
+                      f"({msg.split(': ', 2)[-1]})") from e
+    finally:
+        if before is not None and mi.variant() != before:
+            mi.set_variant(before)
 
 
 def _rigs(doc, ds, w) -> dict[str, RigVariant]:
@@ -548,11 +605,13 @@ def _rigs(doc, ds, w) -> dict[str, RigVariant]:
             if not _is_number(scale) or not float(scale) > 0 or not math.isfinite(float(scale)):
                 raise w.error(f"{where}.scale: expected a number > 0, got {scale!r}")
             rig = RigVariant(vid, name, builder, combo, path, material, scale, displace)
+            variant_of = f" (variant {vid})" if vid != name else ""
             try:
-                rig.sensor()                  # the builder checks every value
+                sensor = rig.sensor()         # the builder checks every value
             except (TypeError, ValueError) as e:
-                raise w.error(f"{where}: {e}" + (f" (variant {vid})" if vid != name else "")) \
-                    from e
+                raise w.error(f"{where}: {e}{variant_of}") from e
+            if path == "shape":
+                _check_shape_rig(sensor, material, f"{where}{variant_of}", w)
             if vid in out:
                 raise w.error(f"two rigs have the id '{vid}': give them different names")
             out[vid] = rig

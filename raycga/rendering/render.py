@@ -24,7 +24,7 @@ from ..resources import check_memory
 
 __all__ = ["DEFAULT_VARIANT", "MAX_SIDE", "set_variant", "set_thread_count",
            "parse_resolution", "load_scene",
-           "render", "render_image", "Image", "plan_passes", "estimate_render_memory"]
+           "render", "render_image", "pass_seed", "Image", "plan_passes", "estimate_render_memory"]
 
 DEFAULT_VARIANT = "llvm_ad_rgb"
 
@@ -296,6 +296,26 @@ def _check_size(scene, sensor, total_spp: int) -> tuple[int, int, int]:
     return W, H, math.ceil(total_spp / wavefront)
 
 
+def pass_seed(seed: int, i: int) -> int:
+    """The Mitsuba seed (32 bits) of pass ``i`` of a render seeded ``seed``
+    (0 <= seed < 2**32, 0 <= i < 2**16): ``seed * 65536 + i`` for seeds below
+    2**16, and in general the low 16 bits of ``seed`` above ``i`` XOR its
+    high 16 bits.  Distinct seeds give distinct seeds of pass 0 (and of any
+    one pass), and one seed's passes are distinct.
+
+    >>> pass_seed(3, 1) == 3 * 65536 + 1
+    True
+    >>> len({pass_seed(s, 0) for s in (5, 5 + 2**16, 5 + 2**17)})
+    3
+    """
+    seed, i = int(seed), int(i)
+    if not 0 <= seed < 2 ** 32:
+        raise RenderError(f"seed must be in [0, 2**32) (got {seed})")
+    if not 0 <= i < 2 ** 16:
+        raise RenderError(f"a render has at most 65536 passes (pass {i})")
+    return ((seed & 0xFFFF) << 16) | ((i ^ (seed >> 16)) & 0xFFFF)
+
+
 def render(scene, spp: int | None = None, passes: int | None = None, seed: int = 0,
            progress: bool | Progress = True, sensor_index: int = 0) -> np.ndarray:
     """Render one of the scene's sensors (the first by default); returns the
@@ -309,7 +329,7 @@ def render_image(scene, spp: int | None = None, passes: int | None = None, seed:
     """Render sensor ``sensor_index`` of the scene in passes; returns an :class:`Image`.
 
     ``spp`` overrides the sampler's sample count; the samples are split into
-    ``passes`` renders with different seeds (default: one per 16 samples, at
+    ``passes`` renders with different seeds (:func:`pass_seed`; default: one per 16 samples, at
     most 16) and averaged, each pass a count the sampler takes as it is
     (:func:`plan_passes`).  If the sampler cannot render ``spp`` exactly (a
     stratified sampler renders squares), one notice says the count rendered,
@@ -328,6 +348,7 @@ def render_image(scene, spp: int | None = None, passes: int | None = None, seed:
     if passes is None:
         passes = max(1, min(16, total // 16))
     counts = plan_passes(total, passes, _sample_count_rule(sampler), min_passes)
+    pass_seed(seed, len(counts) - 1)            # the seed and the passes in range
     done_total = sum(counts)
     if done_total != total:
         sys.stderr.write(f"note: the '{sampler.class_name()}' sampler cannot render {total} spp "
@@ -339,7 +360,7 @@ def render_image(scene, spp: int | None = None, passes: int | None = None, seed:
         for i, n in enumerate(counts):
             checkpoint()
             try:
-                mi.render(scene, sensor=int(sensor_index), spp=n, seed=seed * 65536 + i)
+                mi.render(scene, sensor=int(sensor_index), spp=n, seed=pass_seed(seed, i))
                 bmp = sensor.film().bitmap()
                 img = np.array(bmp, dtype=np.float64)
             except Exception as e:      # Mitsuba reports render errors as plain exceptions

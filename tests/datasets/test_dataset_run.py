@@ -22,10 +22,9 @@ from distributed import Client
 from conftest import use_variant
 from scipy.spatial.transform import Rotation
 
-from raycga.datasets import load_manifest, read_index, run_dataset, verify_frame
+from raycga.datasets import frame_groundtruth, load_manifest, read_index, run_dataset, verify_frame
 from raycga.datasets.engine import calibrate, estimate
 from raycga.datasets.frames import current_frame
-from raycga.rendering.groundtruth import read_groundtruth
 
 pytestmark = pytest.mark.mitsuba
 
@@ -106,7 +105,8 @@ def test_a_dataset_is_complete_described_and_checksummed(reference):
         assert verify_frame(reference, record["spec"], r["spec_sha256"])[0] is not None
         assert hashlib.sha256((reference / r["record"]).read_bytes()).hexdigest() == \
             r["record_sha256"]
-        for role in ("image", "preview", "groundtruth", "pose"):
+        assert r["groundtruth"] == ""                 # "depth": the rays are the rig's
+        for role in ("image", "preview", "depth", "pose"):
             data = (reference / r[role]).read_bytes()
             assert hashlib.sha256(data).hexdigest() == r[f"{role}_sha256"], role
         tum = (reference / r["pose"]).read_text().splitlines()[1].split()
@@ -118,9 +118,10 @@ def test_a_dataset_is_complete_described_and_checksummed(reference):
                     (reference / "rigs" / f"para{suffix}").read_bytes()
         else:                                  # non-central: the rays are the model
             assert r["omnidir"] == r["opencv"] == r["kalibr"] == ""
-        gt = read_groundtruth(reference / r["groundtruth"])
+        gt = frame_groundtruth(reference, r["frame_id"])
         m = gt["mask"] > 0
         assert gt["mask"].shape == (96, 96) and 500 < m.sum() < 96 * 96
+        assert np.all(np.isinf(gt["depth"][~m])) and np.isfinite(gt["depth"][m]).any()
         assert np.allclose(np.linalg.norm(gt["ray_d"][m], axis=-1), 1.0, atol=1e-5)
     seeds = {r["seed"] for r in rows}
     assert len(seeds) > 1
@@ -141,7 +142,7 @@ def test_the_camera_files_and_the_pose_project_the_ground_truth(reference):
     rig-frame files alone, does not (the pose matters)."""
     for r in (r for r in read_index(reference) if r["rig"] == "para"):
         cam = json.loads((reference / r["omnidir"]).read_text())
-        gt = read_groundtruth(reference / r["groundtruth"])
+        gt = frame_groundtruth(reference, r["frame_id"])
         jj, ii = np.nonzero(gt["mask"] > 0)
         X = gt["ray_o"][jj, ii].astype(np.float64) + 3.0 * gt["ray_d"][jj, ii]
         t = np.array([float(r[k]) for k in ("tx", "ty", "tz")])
@@ -155,6 +156,43 @@ def test_the_camera_files_and_the_pose_project_the_ground_truth(reference):
         assert err.max() < 1e-4, (r["frame_id"], err.max())
         wrong = cv2.omnidir.projectPoints(X.reshape(-1, 1, 3), *args)[0].reshape(-1, 2)
         assert np.nanmedian(np.hypot(wrong[:, 0] - ii, wrong[:, 1] - jj)) > 1.0
+
+
+def test_the_rig_rays_posed_are_the_world_ground_truth(reference, manifest, tmp_path):
+    """groundtruth "depth" (the rig's rays once, a depth per frame) against
+    "world" (every layer per frame, from the posed sensor): the same images,
+    byte for byte, the same depth, bit for bit, and the rays posed equal to
+    the sensor's own up to float32 rounding; a rays
+    file changed on disk is refused, and a rerun writes it back without
+    rendering a frame."""
+    m = tmp_path / "world.toml"
+    m.write_text(manifest.read_text().replace("resolution = 96",
+                                              'resolution = 96\ngroundtruth = "world"'))
+    world = tmp_path / "world"
+    s = run_dataset(m, world, scheduler="none", progress=False)
+    assert (s.rendered, s.failed) == (FRAMES, 0)
+    assert not list((world / "rigs").glob("*.rays.exr"))
+    rows, wrows = read_index(reference), read_index(world)
+    for r, w in zip(rows, wrows):
+        assert r["frame_id"] == w["frame_id"] and r["image_sha256"] == w["image_sha256"]
+        assert w["depth"] == "" and w["groundtruth"].endswith(".gt.exr")
+        a, b = frame_groundtruth(reference, r["frame_id"]), frame_groundtruth(world, w["frame_id"])
+        mask = b["mask"] > 0
+        np.testing.assert_array_equal(a["mask"], b["mask"])
+        for k, tol in (("ray_o", 2e-6), ("ray_d", 1e-6), ("normal", 1e-6), ("mirror", 2e-6)):
+            assert np.abs(a[k][mask] - b[k][mask]).max() < tol, (r["frame_id"], k)
+        np.testing.assert_array_equal(a["depth"], b["depth"])     # the sensor's own rays
+        assert np.isfinite(a["depth"]).sum() > 20
+    rays = world.parent / "ds-copy"
+    shutil.copytree(reference, rays)
+    f = rays / "rigs" / "para.rays.exr"
+    good = f.read_bytes()
+    f.write_bytes(good[:-1] + bytes([good[-1] ^ 1]))
+    with pytest.raises(Exception, match="not the rig's rays"):
+        frame_groundtruth(rays, rows[0]["frame_id"])
+    s = run_dataset(manifest, rays, scheduler="none", progress=False)
+    assert (s.rendered, s.complete_before) == (0, FRAMES)
+    assert f.read_bytes() == good
 
 
 @pytest.fixture
@@ -258,7 +296,7 @@ def test_resume_renders_only_the_missing_and_corrupt_frames(reference, manifest,
     out = tmp_path / "ds"
     shutil.copytree(reference, out)
     rows = read_index(out)
-    gt = out / rows[1]["groundtruth"]
+    gt = out / rows[1]["depth"]
     data = bytearray(gt.read_bytes())
     data[len(data) // 2] ^= 0xFF                        # one flipped byte, same size
     gt.write_bytes(bytes(data))
@@ -340,11 +378,14 @@ def test_a_calibrated_estimate_scales_two_rendered_frames(manifest):
     assert "rendered here (96x96, 2 spp" in est["method"] and "cost model" in model["method"]
     m = cal["model"]
     assert m["render_core_seconds_per_sample"] > 0 and m["groundtruth_seconds_per_pixel"] > 0
-    # the disk estimate is the calibration frame's own files, per pixel, times the pixels
+    # the disk estimate is the calibration frame's own files, per pixel, times the pixels,
+    # and the two rigs' rays
+    assert m["rays_bytes_per_pixel"] > 0
     assert est["bytes"] == pytest.approx(FRAMES * 96 * 96 * (
         m["image_bytes_per_pixel"] + m["preview_bytes_per_pixel"]
-        + m["groundtruth_bytes_per_pixel"]))
-    assert 1e4 < est["bytes"] / FRAMES < 96 * 96 * 60          # an EXR of 14 float channels
+        + m["groundtruth_bytes_per_pixel"]) + 2 * 96 * 96 * m["rays_bytes_per_pixel"])
+    assert 96 * 96 * 0.5 < m["groundtruth_bytes_per_pixel"] * 96 * 96 < 96 * 96 * 5   # 1 channel
+    assert 96 * 96 * 5 < m["rays_bytes_per_pixel"] * 96 * 96 < 96 * 96 * 60   # 13 channels
 
 
 KINDS = """
@@ -403,7 +444,7 @@ def test_every_kind_of_rig_and_procedural_scene_renders_with_its_model(tmp_path)
     s = run_dataset(m, out, scheduler="none", progress=False)
     assert (s.total, s.rendered, s.failed) == (8, 8, 0), s.failures
     for r in read_index(out):
-        gt = read_groundtruth(out / r["groundtruth"])
+        gt = frame_groundtruth(out, r["frame_id"])
         mask = gt["mask"] > 0
         img = cv2.imread(str(out / r["preview"]))
         assert mask.sum() > 300 and img.max() > 0, r["frame_id"]

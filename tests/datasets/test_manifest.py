@@ -2,6 +2,7 @@
 each kind of bad input (no rendering here)."""
 from __future__ import annotations
 
+import json
 import math
 import os
 import subprocess
@@ -13,7 +14,9 @@ import numpy as np
 import pytest
 
 from raycga.datasets import EXAMPLES, ManifestError, load_manifest, parse_manifest
-from raycga.datasets.manifest import expand, frame_seed, random_poses, spec_sha256
+from raycga.datasets.manifest import expand, frame_seed, frame_seeds, random_poses, spec_sha256
+from raycga.errors import RenderError, UsageError
+from raycga.rendering.render import pass_seed
 from raycga.datasets.scenes import LineSet, Room
 
 # the manifest module imports Mitsuba (the rig builders): the Mitsuba layer's tests
@@ -127,8 +130,43 @@ def test_frame_specs_are_stable_when_the_manifest_grows():
     for fid, spec in small.items():
         assert spec_sha256(spec) == spec_sha256(big[fid]) and spec["seed"] == big[fid]["seed"]
     seeds = [s["seed"] for s in big.values()]
-    assert all(0 <= s < 65536 for s in seeds) and len(set(seeds)) > 1
+    assert all(0 <= s < 2 ** 32 for s in seeds) and len(set(seeds)) == len(seeds)
+    assert max(seeds) >= 65536                 # 32 bits, not 16
     assert frame_seed(5, "x/000000") != frame_seed(6, "x/000000")
+
+
+def test_frame_seeds_are_distinct_and_stable():
+    """Forced collisions (8-bit seeds for 200 frames): every seed distinct; a
+    frame whose first choice no earlier frame took keeps it; the same set
+    of frames, in any order, gives the same seeds; more frames than seeds
+    is refused."""
+    ids = [f"s{j}/{k:06d}" for j in range(4) for k in range(50)]
+    seeds = frame_seeds(3, ids, bits=8)
+    assert len(set(seeds.values())) == len(ids) and max(seeds.values()) < 256
+    assert frame_seeds(3, ids[::-1], bits=8) == seeds
+    first = {fid: frame_seed(3, fid, 0, 8) for fid in ids}
+    kept = [fid for fid in ids if seeds[fid] == first[fid]]
+    assert 100 < len(kept) < len(ids)                      # collisions were resolved
+    taken = set()
+    for fid in sorted(ids):                                # the earliest id keeps its choice
+        if first[fid] not in taken:
+            assert seeds[fid] == first[fid]
+        taken.add(seeds[fid])
+    with pytest.raises(UsageError, match="distinct 8-bit seeds"):
+        frame_seeds(3, [f"a/{k:06d}" for k in range(257)], bits=8)
+
+
+def test_pass_seeds_are_distinct():
+    """render_image's pass seeds: the old seed * 65536 + i below 2^16; for
+    32-bit seeds, pass 0 of distinct seeds is distinct (here 2^16 seeds
+    sharing their low bits, the worst case of the old scheme)."""
+    assert [pass_seed(7, i) for i in range(3)] == [7 * 65536 + i for i in range(3)]
+    s = [5 + (k << 16) for k in range(2 ** 16)]
+    assert len({pass_seed(x, 0) for x in s}) == len(s)
+    assert len({pass_seed(2 ** 32 - 1, i) for i in range(16)}) == 16
+    for bad in (-1, 2 ** 32):
+        with pytest.raises(RenderError, match="seed must be in"):
+            pass_seed(bad, 0)
 
 
 def test_random_poses_stay_within_their_bounds():
@@ -190,6 +228,17 @@ def test_procedural_scenes_are_seeded():
 
 # ------------------------------------------------------------------ errors name the key
 
+def test_groundtruth_values_and_a_shape_rig_of_a_known_material():
+    assert plan_of(BASE).groundtruth == "depth"
+    for value, mode in (("true", "depth"), ('"depth"', "depth"), ('"world"', "world"),
+                        ("false", False)):
+        plan = plan_of(BASE.replace("spp = 4", f"spp = 4\ngroundtruth = {value}"))
+        assert plan.groundtruth == mode and next(plan.frames())["groundtruth"] == mode
+    shape = plan_of(BASE.replace('builder = "para"',
+                                 'builder = "hyper"\npath = "shape"\nmaterial = "Au"'))
+    assert shape.rigs["hyper"].material == "Au"
+
+
 @pytest.mark.parametrize("edit, words", [
     (("[[rigs]]", "[[rigs]]\ncolour = 1"), ["rigs[0]", "unknown key 'colour'"]),
     (('builder = "para"', 'builder = "fisheye"'), ["rigs[0].builder", "fisheye"]),
@@ -218,6 +267,10 @@ def test_procedural_scenes_are_seeded():
     (("[[scenes]]", "[[scene]]"), ["unknown key 'scene'"]),
     (("[dataset]", "format = 2\n[dataset]"), ["format", "2"]),
     (("seed = 5", "seed = 5 5"), ["not valid TOML"]),
+    (('builder = "para"', 'builder = "hyper"\npath = "shape"\nmaterial = "unobtainium"'),
+     ["rigs[0] (hyper).material", "shape path cannot be built", "unobtainium"]),
+    (("spp = 4", 'spp = 4\ngroundtruth = "all"'), ["dataset.groundtruth", '"world"']),
+    (("spp = 4", "spp = 4\ngroundtruth = 1"), ["dataset.groundtruth", "got 1"]),
 ])
 def test_bad_manifests_name_the_key_and_the_problem(edit, words):
     msg = error_of(BASE.replace(*edit, 1))
@@ -273,3 +326,27 @@ def test_cli_dry_run_prints_the_count_and_estimates(tmp_path):
     assert lines[1].startswith("time: about ") and lines[2].startswith("disk: about ")
     assert "cost model" in lines[3]
     assert not list(tmp_path.iterdir())
+
+
+TOMLI_CHECK = """
+import json, sys
+sys.modules["tomllib"] = None            # as on Python < 3.11: no tomllib
+import raycga.datasets.manifest as m
+from raycga.datasets import EXAMPLES
+assert m.tomllib.__name__ == "tomli", m.tomllib
+print(json.dumps({p.name: [m.spec_sha256(s) for s in m.load_manifest(p).frames()]
+                  for p in sorted(EXAMPLES.glob("*.toml"))}))
+"""
+
+
+def test_the_tomli_parser_of_older_pythons_reads_the_same_plans():
+    """With tomllib hidden (Python < 3.11), the manifest module takes the
+    tomli package pyproject.toml declares for those Pythons, and every shipped
+    example expands to the same frames as with tomllib."""
+    r = subprocess.run([sys.executable, "-c", TOMLI_CHECK], cwd=ROOT, capture_output=True,
+                       text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert r.returncode == 0, r.stderr
+    got = json.loads(r.stdout.strip().splitlines()[-1])
+    want = {p.name: [spec_sha256(s) for s in load_manifest(p).frames()]
+            for p in sorted(EXAMPLES.glob("*.toml"))}
+    assert got == want and len(want) == 3 and all(want.values())
