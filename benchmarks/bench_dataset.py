@@ -2,7 +2,7 @@
 
 The same frames (the para-catadioptric rig over ``scenes/lines.xml``, 1024^2,
 16 spp, ``path`` of depth 3, llvm_ad_rgb; ``--frames`` random poses near the
-origin, one TUM file for every mode) rendered five ways, in this run:
+origin, one TUM file for every mode) rendered six ways, in this run:
 
 1. **plain loop**: this process loads ``scenes/lines_exact.xml`` once and, per
    frame, moves the sensor (``mi.traverse``, ``to_world``) and renders
@@ -15,7 +15,9 @@ origin, one TUM file for every mode) rendered five ways, in this run:
    of a dataset frame (EXR, PNG, ground truth, pose, camera files, record,
    checksums, the index), in this process;
 4. **dataset, Dask**: the same on a LocalCluster (``--workers``);
-5. **dataset, Dask, no ground truth**: as 4 with ``groundtruth = false``.
+5. **dataset, Dask, no ground truth**: as 4 with ``groundtruth = false``;
+6. **dataset, Dask, world ground truth**: as 4 with ``groundtruth = "world"``
+   (every layer per frame, from the posed sensor; ``--world-frames`` frames).
 
 Printed: seconds per frame of each, the ratios to the plain loop, the
 per-frame overhead beyond the rendering (mode - plain loop), Dask's overhead
@@ -24,8 +26,9 @@ timings, ``log.jsonl``), each worker process's resident memory at its first
 and last frame, and frames per second per core.  The machines are shared:
 compare ratios within a run.
 
-Run: ``python benchmarks/bench_dataset.py [--frames 100] [--workers 1] [--render-frames N]``
-(``--render-frames``: frames of mode 2, default all).
+Run: ``python benchmarks/bench_dataset.py [--frames 100] [--workers 1] [--render-frames N]
+[--world-frames N]`` (``--render-frames``: frames of mode 2, default all; ``--world-frames``:
+of mode 6, default 20).
 """
 from __future__ import annotations
 
@@ -76,7 +79,7 @@ shipped = "lines"
 
 [[trajectories]]
 name = "poses"
-tum = "poses.txt"
+tum = "{poses}"
 """
 
 FRAME_XML = """<scene version="3.0.0">
@@ -175,6 +178,8 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=100)
     ap.add_argument("--render-frames", type=int, default=None,
                     help="frames of the raycga-render loop (default: --frames)")
+    ap.add_argument("--world-frames", type=int, default=20,
+                    help="frames of the groundtruth = \"world\" mode (default 20)")
     ap.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 1) // 2))
     args = ap.parse_args(argv)
     cores = os.cpu_count() or 1
@@ -184,10 +189,13 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="raycga-bench-dataset-") as name:
         tmp = Path(name)
         (tmp / "poses.txt").write_text(tum_lines(times, key_rotors(poses)))
+        nw = min(args.world_frames, args.frames)
+        (tmp / "poses_world.txt").write_text(tum_lines(times[:nw], key_rotors(poses[:nw])))
         manifests = {}
-        for gt in ("true", "false"):
-            manifests[gt] = tmp / f"gt_{gt}.toml"
-            manifests[gt].write_text(MANIFEST.format(spp=SPP, res=RES, gt=gt))
+        for gt, name in (("true", "poses.txt"), ("false", "poses.txt"),
+                         ('"world"', "poses_world.txt")):
+            manifests[gt] = tmp / f"gt_{gt.strip(chr(34))}.toml"
+            manifests[gt].write_text(MANIFEST.format(spp=SPP, res=RES, gt=gt, poses=name))
         results = {}
         t_all = time.perf_counter()
         print(f"{args.frames} frames, {RES}x{RES}, {SPP} spp, {cores} cores, "
@@ -208,6 +216,10 @@ def main(argv=None) -> int:
         results["dataset, Dask, no ground truth"] = dataset(manifests["false"],
                                                             tmp / "ds_dask_nogt", "local",
                                                             args.workers)
+        print("  dataset (Dask, no ground truth) done", flush=True)
+        results["dataset, Dask, world ground truth"] = dataset(manifests['"world"'],
+                                                               tmp / "ds_dask_world", "local",
+                                                               args.workers)
         total = time.perf_counter() - t_all
     base = results["plain loop"]["steady"]
     print()
@@ -228,7 +240,8 @@ def main(argv=None) -> int:
     print(f"Dask's overhead, steady: {dd['steady'] / dn['steady'] - 1:+.1%} of the in-process "
           f"dataset run ({dd['steady'] - dn['steady']:+.2f} s/frame); with the start-up, "
           f"{per_frame(dd) / per_frame(dn) - 1:+.1%}")
-    for name in ("dataset, no Dask", "dataset, Dask", "dataset, Dask, no ground truth"):
+    for name in ("dataset, no Dask", "dataset, Dask", "dataset, Dask, no ground truth",
+                 "dataset, Dask, world ground truth"):
         r = results[name]
         st = ", ".join(f"{k} {v:.3f}" for k, v in sorted(r["stages"].items(),
                                                           key=lambda kv: -kv[1]) if v >= 5e-4)

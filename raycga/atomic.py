@@ -30,6 +30,7 @@ import signal
 import tempfile
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Callable, Iterable
 
@@ -380,6 +381,36 @@ class OutputSet:
             raise
         self._files.append((tmp, path))
         return path
+
+    def add_many(self, writes: dict) -> list[Path]:
+        """Stage several files at once, written concurrently: ``writes`` maps
+        each output path to its ``write(tmp)`` (as :meth:`add`), each run in a
+        thread of its own (writers that release the GIL, as Mitsuba's
+        ``Bitmap.write`` does, then share the cores).  The first error is
+        raised once every writer has returned, and the set is discarded.
+        Returns the paths.
+
+        >>> import tempfile, pathlib
+        >>> d = pathlib.Path(tempfile.mkdtemp())
+        >>> with OutputSet() as out:
+        ...     _ = out.add_many({d / f"{k}.txt": (lambda tmp, k=k: pathlib.Path(tmp).write_text(k))
+        ...                       for k in "abc"})
+        >>> sorted(p.read_text() for p in d.iterdir())
+        ['a', 'b', 'c']
+        """
+        checkpoint()
+        items = [(Path(p), w) for p, w in writes.items()]
+        tmps = [self.staged(p) for p, _ in items]
+        try:
+            with ThreadPoolExecutor(max_workers=max(1, len(items)),
+                                    thread_name_prefix="raycga-write") as pool:
+                futures = [pool.submit(w, str(t)) for (_, w), t in zip(items, tmps)]
+            for f in futures:
+                f.result()
+        except BaseException:
+            self.discard()
+            raise
+        return [self.add(p, None) for p, _ in items]
 
     def commit(self) -> list[Path]:
         """Rename every staged file into place, all under the locks of their

@@ -299,22 +299,23 @@ def _write(root: Path, spec: dict, spec_sha: str, posed: Posed, img, cameras: di
     """Every file of the frame, its record last, in one OutputSet."""
     paths = L.frame_paths(spec)
     with OutputSet() as out:
-        outputs.write_render(posed.scene, img, root / paths["image"], camera=False, out=out)
-        clock("write")
+        writes = outputs.image_writes(img, root / paths["image"])
         if spec["groundtruth"] == "depth":
             depth = sensor_depth(posed.gt_scene)
-            write_layers(out.staged(root / paths["depth"]), {"depth": depth}, DEPTH_LAYERS)
-            out.add(root / paths["depth"], None)
             clock("groundtruth")
+            writes[root / paths["depth"]] = lambda tmp: write_layers(tmp, {"depth": depth},
+                                                                      DEPTH_LAYERS)
         elif spec["groundtruth"] == "world":
             write_groundtruth(posed.gt_scene, out.staged(root / paths["groundtruth"]))
             out.add(root / paths["groundtruth"], None)
             clock("groundtruth")
         text = L.pose_text(spec)
-        out.add(root / paths["pose"], lambda tmp: Path(tmp).write_text(text))
+        writes[root / paths["pose"]] = lambda tmp: Path(tmp).write_text(text)
         for suffix, data in cameras.items():
-            out.add(root / paths[L.CAMERA_ROLES[suffix]],
-                    lambda tmp, data=data: Path(tmp).write_bytes(data))
+            writes[root / paths[L.CAMERA_ROLES[suffix]]] = \
+                lambda tmp, data=data: Path(tmp).write_bytes(data)
+        out.add_many(writes)               # the images and the depth encoded at once
+        clock("write")
         files = {}
         for role, rel in paths.items():
             tmp = out.staged(root / rel)

@@ -41,6 +41,7 @@ once and one ``depth`` per frame (what :mod:`raycga.datasets` writes).
 """
 from __future__ import annotations
 
+import functools
 import os
 from pathlib import Path
 
@@ -79,26 +80,34 @@ def _sensor(scene, sensor_index):
     return sensor
 
 
-def _pixel_centres(sensor) -> np.ndarray:
-    """The film positions (N, 2) of the centres of the crop window's pixels,
-    row by row: film position = sample * crop_size + crop_offset (pixels)."""
-    cw, ch = (int(v) for v in sensor.film().crop_size())
+def _pixel_centres(cw: int, ch: int) -> np.ndarray:
+    """The film positions (N, 2) of the centres of a ``cw`` x ``ch`` crop
+    window's pixels, row by row: film position = sample * crop_size +
+    crop_offset (pixels)."""
     jj, ii = np.mgrid[0:ch, 0:cw]
     return np.c_[(ii.ravel() + 0.5) / cw, (jj.ravel() + 0.5) / ch]
+
+
+@functools.lru_cache(maxsize=4)
+def _film_samples(variant: str, cw: int, ch: int) -> "mi.Point2f":
+    """:func:`_pixel_centres` as the variant's ``Point2f`` (kept: a
+    dataset's every frame has the same film)."""
+    return mi.Point2f(_pixel_centres(cw, ch).T.astype(np.float32))
 
 
 def _film_rays(sensor):
     """The sensor's rays through the centres of its film's crop window and
     their weights, as float64 arrays ``(o, d, w)`` of shapes (N, 3), (N, 3), (N,)."""
-    samples = _pixel_centres(sensor)
+    cw, ch = (int(v) for v in sensor.film().crop_size())
     if dr.size_v(mi.Float) == 1:       # scalar variant: one ray at a time
+        samples = _pixel_centres(cw, ch)
         rays = [sensor.sample_ray(0.0, 0.5, mi.Point2f(*s), mi.Point2f(0.5, 0.5))
                 for s in samples]
         o = np.array([np.array(r.o).ravel() for r, _ in rays], dtype=np.float64)
         d = np.array([np.array(r.d).ravel() for r, _ in rays], dtype=np.float64)
         w = np.array([float(np.array(wt).ravel()[0]) for _, wt in rays])
         return o, d, w
-    ray, wt = sensor.sample_ray(0.0, 0.5, mi.Point2f(samples.T.astype(np.float32)),
+    ray, wt = sensor.sample_ray(0.0, 0.5, _film_samples(mi.variant(), cw, ch),
                                 mi.Point2f(0.5, 0.5))
     return (np.array(ray.o, dtype=np.float64).T, np.array(ray.d, dtype=np.float64).T,
             np.array(wt, dtype=np.float64)[0])
@@ -171,7 +180,7 @@ def sensor_depth(scene, sensor_index: int = 0) -> np.ndarray:
         o, d, w = _film_rays(sensor)
         return trace_depth(scene, o.reshape(ch, cw, 3), d.reshape(ch, cw, 3),
                            (w > 0).reshape(ch, cw))
-    ray, wt = sensor.sample_ray(0.0, 0.5, mi.Point2f(_pixel_centres(sensor).T.astype(np.float32)),
+    ray, wt = sensor.sample_ray(0.0, 0.5, _film_samples(mi.variant(), cw, ch),
                                 mi.Point2f(0.5, 0.5))
     si = scene.ray_intersect(ray)
     t = dr.select(si.is_valid() & (wt[0] > 0.0), si.t, dr.inf)

@@ -27,7 +27,7 @@ from .render import Image
 from .scene import camera as scene_camera
 
 __all__ = ["write_exr", "write_png", "read_exr", "write_render", "render_camera", "render_sidecar",
-           "write_render_sidecar", "exr_bitmap", "png_bitmap", "render_paths",
+           "write_render_sidecar", "exr_bitmap", "png_bitmap", "image_writes", "render_paths",
            "OUTPUT_SUFFIXES", "IMAGE_SUFFIXES"]
 
 #: What ``write_render`` writes beside ``path`` (an .exr).
@@ -138,6 +138,22 @@ def render_sidecar(scene, camera=None, sensor_index: int = 0) -> dict | None:
     return None if cam is None else to_opencv(cam)
 
 
+def image_writes(image, path: str | os.PathLike) -> dict:
+    """The image files of :func:`write_render` for ``path``, as
+    ``{path: write(tmp)}`` for :meth:`raycga.atomic.OutputSet.add_many`: an
+    EXR (:func:`exr_bitmap`) and its PNG preview, or one tonemapped picture
+    (``.png``, ``.jpg``).  Each converts and encodes when called."""
+    path = Path(path)
+    kind = path.suffix.lower()
+    if kind not in IMAGE_SUFFIXES:
+        raise OutputError(f"output '{path}' must end in {', '.join(IMAGE_SUFFIXES)}")
+    image = _as_image(image)
+    if kind == ".exr":
+        return {path: lambda tmp: exr_bitmap(image).write(tmp),
+                path.with_suffix(".png"): lambda tmp: png_bitmap(image).write(tmp)}
+    return {path: lambda tmp: png_bitmap(image, alpha=(kind == ".png")).write(tmp)}
+
+
 def write_render(scene, image, path: str | os.PathLike, camera=None,
                  out: OutputSet | None = None, sensor_index: int = 0) -> list[Path]:
     """Write a render as ``path``: an EXR (every channel of the film) with its
@@ -147,25 +163,16 @@ def write_render(scene, image, path: str | os.PathLike, camera=None,
     which takes ``camera`` if the caller has built it; ``False``: the scene
     has none; else the model of sensor ``sensor_index``): all or nothing (:class:`~raycga.atomic.OutputSet`;
     pass ``out`` to make them part of a larger set, committed by its owner).
-    Everything is computed before the first file is staged.  Returns the
+    The images are encoded concurrently (:func:`image_writes`).  Returns the
     paths written."""
     path = Path(path)
-    kind = path.suffix.lower()
-    if kind not in IMAGE_SUFFIXES:
-        raise OutputError(f"output '{path}' must end in {', '.join(IMAGE_SUFFIXES)}")
-    images = {}
-    if kind == ".exr":
-        images[path] = exr_bitmap(image)
-        images[path.with_suffix(".png")] = png_bitmap(image)
-    else:
-        images[path] = png_bitmap(image, alpha=(kind == ".png"))
+    images = image_writes(image, path)
     cam = None if camera is False else render_camera(scene, camera=camera,
                                                      sensor_index=sensor_index)
     own = out is None
     out = OutputSet() if own else out
     try:
-        for p, bmp in images.items():
-            out.add(p, bmp.write)
+        out.add_many(images)                  # the EXR and its PNG encoded at once
         cameras = [] if cam is None else write_camera_files(cam, path, out=out)
         if own:
             out.commit()
