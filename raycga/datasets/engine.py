@@ -412,25 +412,27 @@ def run_dataset(manifest, out, *, scheduler: str = "local", workers: int | None 
 # ------------------------------------------------------------------ estimates
 
 #: The per-pixel cost model of :func:`estimate` (``--dry-run`` without
-#: ``--calibrate``), measured by ``benchmarks/bench_dataset.py`` on this
-#: project's 2-core machine (the para line scene, ``path`` of depth 3,
-#: llvm_ad_rgb, 1024^2, 16 spp; README: Datasets): render core-seconds per
-#: sample, seconds per pixel of the image files (EXR and PNG, written and
-#: checksummed), of each frame's ground truth (``groundtruth`` "depth": the
-#: depth traced and written; "world": every layer, 26 MB a frame) and of a
-#: rig's rays (once per rig, "depth"), bytes per pixel of each file: the
-#: ground truth's as measured, the images' at their bound (the EXR's RGB
-#: float32 uncompressed, the PNG's 8-bit RGB; the line scene's compress to
-#: 0.17 and 0.04 B/px), the depth's and the rays' uncompressed.  A loaded
-#: machine takes up to twice as long.
+#: ``--calibrate``), measured by ``benchmarks/bench_dataset.py --frames 100``
+#: on this project's 2-core machine (the para line scene, ``path`` of depth
+#: 3, llvm_ad_rgb, 1024^2, 16 spp; README: Datasets), on the Dask worker:
+#: render core-seconds per sample (0.74 s a frame on 2 cores); seconds per
+#: pixel of the image files (EXR and PNG, encoded at once, checksummed and
+#: committed: 0.13 s a frame), of each frame's ground truth (``groundtruth``
+#: "depth": the depth traced, and its encoding beside the images', 0.09 s;
+#: "world": every layer computed, written and checksummed, 2.4 s) and of a
+#: rig's rays (once per rig, "depth": 2.5 to 3.3 s at 1024^2, the client's);
+#: bytes per pixel of each file at its bound (float32 uncompressed: the
+#: image's RGB, the depth, the rays' 13 channels; the PNG's 8-bit RGB; the
+#: line scene's compress to 0.17, 0.04, 0.3 and 22 B/px), the "world" file's
+#: as measured (26 MB a frame).  A loaded machine takes up to twice as long.
 COST_MODEL = {
-    "render_core_seconds_per_sample": 1.0e-7,
-    "files_seconds_per_pixel": 2.3e-7,
+    "render_core_seconds_per_sample": 8.8e-8,
+    "files_seconds_per_pixel": 1.3e-7,
     "image_bytes_per_pixel": 12.0,
     "preview_bytes_per_pixel": 3.0,
-    "groundtruth_seconds_per_pixel": {"depth": 1.4e-7, "world": 2.4e-6},
+    "groundtruth_seconds_per_pixel": {"depth": 8.2e-8, "world": 2.3e-6},
     "groundtruth_bytes_per_pixel": {"depth": 4.0, "world": 25.2},
-    "rays_seconds_per_pixel": 2.0e-6,
+    "rays_seconds_per_pixel": 3.0e-6,
     "rays_bytes_per_pixel": 52.0,
 }
 

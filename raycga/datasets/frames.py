@@ -265,9 +265,10 @@ def write_rig_rays(rig: RigVariant, variant: str, path: str | os.PathLike) -> st
 def _record(root: Path, frame) -> dict:
     fid = frame if isinstance(frame, str) else frame["frame_id"]
     seq, _, num = fid.partition("/")
-    path = root / L.record_path({"sequence": seq, "frame": int(num) if num.isdigit() else -1})
-    if not num.isdigit() or not path.is_file():
-        raise UsageError(f"'{root}' has no complete frame '{fid}' (no record {path.name})")
+    path = root / L.record_path({"sequence": seq, "frame": int(num)}) if num.isdigit() else None
+    if path is None or not path.is_file():
+        raise UsageError(f"'{root}' has no complete frame '{fid}' (a frame id is SEQ/NNNNNN, "
+                         "index.csv: frame_id)")
     return json.loads(path.read_text())
 
 

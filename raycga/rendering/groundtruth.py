@@ -56,7 +56,8 @@ from ..resources import check_memory
 from .scene import scene_sensor
 
 __all__ = ["CHANNELS", "LAYERS", "RAY_LAYERS", "DEPTH_LAYERS", "groundtruth", "viewing_rays",
-           "trace_depth", "sensor_depth", "pose_rays", "write_groundtruth", "write_layers", "read_groundtruth"]
+           "trace_depth", "sensor_depth", "pose_rays", "write_groundtruth", "write_layers",
+           "read_groundtruth"]
 
 #: The layers and their channels, in the order :func:`groundtruth` returns them.
 LAYERS = {"ray_o": "XYZ", "ray_d": "XYZ", "mirror": "XYZ", "normal": "XYZ",

@@ -25,6 +25,7 @@ from scipy.spatial.transform import Rotation
 from raycga.datasets import frame_groundtruth, load_manifest, read_index, run_dataset, verify_frame
 from raycga.datasets.engine import calibrate, estimate
 from raycga.datasets.frames import current_frame
+from raycga.errors import UsageError
 
 pytestmark = pytest.mark.mitsuba
 
@@ -190,6 +191,9 @@ def test_the_rig_rays_posed_are_the_world_ground_truth(reference, manifest, tmp_
     f.write_bytes(good[:-1] + bytes([good[-1] ^ 1]))
     with pytest.raises(Exception, match="not the rig's rays"):
         frame_groundtruth(rays, rows[0]["frame_id"])
+    for bad in ("para__lines__walk/000099", "para__lines__walk", "nowhere/000000"):
+        with pytest.raises(UsageError, match="no complete frame"):
+            frame_groundtruth(rays, bad)
     s = run_dataset(manifest, rays, scheduler="none", progress=False)
     assert (s.rendered, s.complete_before) == (0, FRAMES)
     assert f.read_bytes() == good
