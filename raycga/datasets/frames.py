@@ -290,9 +290,9 @@ def frame_groundtruth(root: str | os.PathLike, frame) -> dict:
     if spec["groundtruth"] != "depth":
         raise UsageError(f"frame '{spec['frame_id']}' of '{root}' has no ground truth "
                          "(its dataset's groundtruth is false)")
-    rays = read_groundtruth(_rays_file(root, spec), RAY_LAYERS)
-    rays["depth"] = read_groundtruth(root / files["depth"]["path"], DEPTH_LAYERS)["depth"]
-    posed = pose_rays(rays, spec["pose"])
+    posed = pose_rays(read_groundtruth(_rays_file(root, spec), RAY_LAYERS), spec["pose"])
+    # the depth file is the world's already (traced at the pose): not scaled again
+    posed["depth"] = read_groundtruth(root / files["depth"]["path"], DEPTH_LAYERS)["depth"]
     return {k: posed[k] for k in LAYERS}
 
 

@@ -19,7 +19,7 @@ Layout of ``DIR`` (``raycga dataset MANIFEST --out DIR``)::
     DIR/frames/SEQ/groundtruth.txt   the sequence's poses (TUM), its complete frames
     DIR/frames/SEQ/NNNNNN.exr        the image (every channel of the film, float32)
                       NNNNNN.png        its 8-bit sRGB preview
-                      NNNNNN.depth.exr  the depth along the rig's rays, posed (groundtruth
+                      NNNNNN.depth.exr  the depth along the posed sensor's rays (groundtruth
                                         "depth"; frame_groundtruth gives every layer)
                       NNNNNN.gt.exr     every ground-truth layer, world (groundtruth "world")
                       NNNNNN.pose.txt   the pose (one TUM line)

@@ -199,6 +199,51 @@ def test_the_rig_rays_posed_are_the_world_ground_truth(reference, manifest, tmp_
     assert f.read_bytes() == good
 
 
+DILATING = """
+[dataset]
+seed = 3
+spp = 1
+resolution = 48
+groundtruth = "{gt}"
+
+[[rigs]]
+builder = "hyper"
+
+[[scenes]]
+procedural = "room"
+seed = 2
+
+[[trajectories]]
+name = "grow"
+poses = [ {{ t = 0, translation = [0, 0, 0] }},
+          {{ t = 1, translation = [0.2, -0.1, 0.1], axis = [0, 0, 1], angle_deg = 30, scale = 1.4 }} ]
+scheme = "linear"
+frames = 3
+"""
+
+
+def test_dilating_poses_give_the_world_ground_truth(tmp_path):
+    """Key poses with a scale (§3.4): the rig's rays moved by a dilating pose
+    are the posed sensor's, and the depth is the world's, not scaled again."""
+    use_variant("llvm_ad_rgb")
+    out = {}
+    for gt in ("depth", "world"):
+        m = tmp_path / f"{gt}.toml"
+        m.write_text(DILATING.format(gt=gt))
+        out[gt] = tmp_path / gt
+        s = run_dataset(m, out[gt], scheduler="none", progress=False)
+        assert (s.rendered, s.failed) == (3, 0), s.failures
+    scales = [float(r["pose_scale"]) for r in read_index(out["depth"])]
+    assert scales[0] == 1.0 and scales[-1] == pytest.approx(1.4)
+    for r in read_index(out["depth"]):
+        a, b = (frame_groundtruth(out[k], r["frame_id"]) for k in ("depth", "world"))
+        np.testing.assert_array_equal(a["depth"], b["depth"])
+        mask = b["mask"] > 0
+        assert np.isfinite(b["depth"][mask]).all() and mask.sum() > 300
+        for k in ("ray_o", "ray_d", "normal", "mirror"):
+            assert np.abs(a[k][mask] - b[k][mask]).max() < 3e-6, (r["frame_id"], k)
+
+
 @pytest.fixture
 def dask_cluster(tmp_path):
     """A `dask scheduler` and two `dask worker` processes (no nannies) on
