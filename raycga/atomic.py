@@ -401,15 +401,18 @@ class OutputSet:
         checkpoint()
         items = [(Path(p), w) for p, w in writes.items()]
         tmps = [self.staged(p) for p, _ in items]
+        pool = ThreadPoolExecutor(max_workers=max(1, len(items)), thread_name_prefix="raycga-write")
         try:
-            with ThreadPoolExecutor(max_workers=max(1, len(items)),
-                                    thread_name_prefix="raycga-write") as pool:
-                futures = [pool.submit(w, str(t)) for (_, w), t in zip(items, tmps)]
+            futures = [pool.submit(w, str(t)) for (_, w), t in zip(items, tmps)]
             for f in futures:
                 f.result()
-        except BaseException:
-            self.discard()
+        except BaseException:          # an error, or an interruption while waiting:
+            try:                       # the writers end before their folder goes
+                pool.shutdown(wait=True, cancel_futures=True)
+            finally:
+                self.discard()
             raise
+        pool.shutdown(wait=True)
         return [self.add(p, None) for p, _ in items]
 
     def commit(self) -> list[Path]:

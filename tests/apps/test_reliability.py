@@ -181,6 +181,33 @@ def test_a_set_fails_whole_and_keeps_the_earlier_one(tmp_path, monkeypatch):
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
 
 
+def test_add_many_writes_at_once_and_fails_whole(tmp_path):
+    """OutputSet.add_many: the writers run at the same time (three of them
+    meet at a barrier, which one at a time could not pass), and one that
+    fails, after the others have written, leaves nothing: no output, no
+    staging folder."""
+    meet = threading.Barrier(3, timeout=20)
+
+    def writer(text, fail=False):
+        def write(tmp):
+            Path(tmp).write_text(text)
+            meet.wait()
+            if fail:
+                raise OSError(28, "No space left on device", tmp)
+        return write
+
+    with atomic.OutputSet() as out:
+        out.add_many({tmp_path / f"{k}.txt": writer(k) for k in "abc"})
+    assert sorted(p.read_text() for p in tmp_path.iterdir()) == ["a", "b", "c"]
+    meet.reset()
+    with pytest.raises(OSError, match="No space"):
+        with atomic.OutputSet() as out:
+            out.add_many({tmp_path / "d.txt": writer("d"), tmp_path / "e.txt": writer("e"),
+                          tmp_path / "a.txt": writer("new a", fail=True)})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt", "b.txt", "c.txt"]
+    assert (tmp_path / "a.txt").read_text() == "a"
+
+
 def test_output_set_under_concurrent_writers_and_a_locked_reader(tmp_path):
     """Two writers commit sets of the same paths over and over; a reader
     that takes the shared lock never finds a mixed set, and the last set is whole."""
