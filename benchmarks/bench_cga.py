@@ -4,8 +4,11 @@ Rotor application to Euclidean points (up, sandwich, down):
 
 * naive: the full 32 x 32-component geometric products ``R X ~R``,
 * sparse: the same sandwich with the grade-aware product (16 x 5, 5 x 16 pairs),
-* matrix: the rotor's 5x5 matrix on R^{4,1} (built once from five
-  sandwiches of basis vectors), applied with one matmul (fused with up/down).
+* ``apply_to_points``: what raycga does; a rotor fixes the point at
+  infinity, so its similarity map (a 3x3 matmul and a translation, read off
+  the rotor's components; :func:`raycga.cga.rotors.similarity_map`); the
+  time to build the 5x5 matrix on R^{4,1} (``versor_matrix``, the path of
+  versors that do not fix infinity) is printed beside it.
 
 and ``rotor_exp`` / ``rotor_log`` of a batch of rotors.
 
@@ -75,10 +78,11 @@ def main():
     print(f"rotor on points (up, sandwich, down), float64; max |diff| between methods {err:.1e}")
     print(f"  naive dense 32x32 sandwich : {rate_naive:12.4g} points/s  ({xn.shape[0]} points, {t_naive:.3f} s)")
     print(f"  sparse grade-aware sandwich: {rate_sparse:12.4g} points/s  ({N} points, {t_sparse:.3f} s)")
-    print(f"  5x5 matrix, one matmul     : {rate_matrix:12.4g} points/s  ({N} points, {t_matrix * 1e3:.1f} ms;"
-          f" matrix build {t_build * 1e6:.0f} us)")
-    print(f"  ratio matrix / naive  = {rate_matrix / rate_naive:8.1f}x")
-    print(f"  ratio matrix / sparse = {rate_matrix / rate_sparse:8.1f}x")
+    print(f"  apply_to_points            : {rate_matrix:12.4g} points/s  ({N} points, {t_matrix * 1e3:.1f} ms;"
+          f" a rotor fixes infinity: its similarity map, a 3x3 matmul and a translation;"
+          f" versor_matrix (5x5) build {t_build * 1e6:.0f} us)")
+    print(f"  ratio apply_to_points / naive  = {rate_matrix / rate_naive:8.1f}x")
+    print(f"  ratio apply_to_points / sparse = {rate_matrix / rate_sparse:8.1f}x")
 
     # exp / log of N rotors
     s = rng.normal(size=(N, 3))
