@@ -75,6 +75,7 @@ public:
             Throw("%s: cannot be an area emitter: position sampling is not implemented",
                   PluginName);
         m_mirror.set_to_world(PluginName, m_to_world.scalar().matrix);
+        set_pose_jit();
         m_to_world_committed = m_to_world.scalar();
         mark_dirty();
         initialize();
@@ -92,7 +93,8 @@ public:
     /// the constructor's checks (ConicMirror::update), and marks the shape
     /// dirty so that the scene rebuilds its acceleration structure.  On a
     /// refused value the shape is left as it was (the written values put
-    /// back) and the error, naming the parameter, is rethrown.
+    /// back; the opaque maps of set_pose_jit() were not touched) and the
+    /// error, naming the parameter, is rethrown.
     void parameters_changed(const std::vector<std::string> &keys) override {
         bool to_world = keys.empty() || string::contains(keys, "to_world");
         if (to_world || m_mirror.changed(keys)) {
@@ -108,6 +110,7 @@ public:
                 m_to_world = m_to_world_committed;
                 throw;
             }
+            set_pose_jit();
             m_to_world_committed = m_to_world.scalar();
             mark_dirty();
         }
@@ -141,8 +144,8 @@ public:
         MI_MASK_ARGUMENT(active);
         using Value = ValueT<FloatP>;
         using Value3 = Vector<Value, 3>;
-        Value3 o = m_mirror.world_to_unit.point(Value3(ray.o)),
-               d = m_mirror.world_to_unit.vector(Value3(ray.d));
+        const auto &W2U = world_to_unit<Value>();
+        Value3 o = W2U.point(Value3(ray.o)), d = W2U.vector(Value3(ray.d));
         Value maxt(ray.maxt);
         auto hit = raycga::intersect_conic</*SpherePoint=*/false>(
             o, d, m_mirror.template patch<Value>(), maxt, dr::mask_t<Value>(active));
@@ -174,13 +177,13 @@ public:
         bool need_dp_duv = has_flag(ray_flags, RayFlags::dPdUV) || need_dn_duv;
         bool need_uv     = has_flag(ray_flags, RayFlags::UV) || need_dp_duv;
 
-        const auto &U2W = m_mirror.unit_to_world;
-        const auto &W2U = m_mirror.world_to_unit;
         // In the precision of the preliminary intersection (ValueT: float32
         // under autodiff, else float64), with the conic's coefficients of
         // ConicPatch (derived in double: conic.h)
         using Value = ValueT<Float>;
         using Value3 = Vector<Value, 3>;
+        const auto &U2W = unit_to_world<Value>();
+        const auto &W2U = world_to_unit<Value>();
         const raycga::ConicPatch<Value> patch = m_mirror.template patch<Value>();
 
         SurfaceInteraction3f si = dr::zeros<SurfaceInteraction3f>();
@@ -207,7 +210,7 @@ public:
         si.t = dr::select(active, pi.t, dr::Infinity<Float>);
 
         Value3 n_u = h * inv_h;                     // outward unit normal (section 4.3)
-        Float inv_scale = Float(1.0 / (m_mirror.scale * m_mirror.ell));
+        Float inv_scale = inv_scale_world();
         Vector3f n = Vector3f(U2W.vector(n_u)) * inv_scale;   // rotation only
 
         if (likely(need_uv)) {
@@ -285,7 +288,52 @@ public:
     virtual std::string_view class_name() const override { return ClassName; }
 
 private:
+    /// The world -> unit and unit -> world maps as the code of `Value` (ValueT)
+    /// applies them: the mirror's own (double) for scalars and Embree's
+    /// packets, their opaque copies (set_pose_jit) in a JIT variant's traced
+    /// code.
+    template <typename Value> const auto &world_to_unit() const {
+        return pose_map<Value>(m_w2u_jit, m_mirror.world_to_unit);
+    }
+    template <typename Value> const auto &unit_to_world() const {
+        return pose_map<Value>(m_u2w_jit, m_mirror.unit_to_world);
+    }
+    template <typename Value>
+    static const auto &pose_map(const raycga::Affine<ValueT<Float>> &jit,
+                                const raycga::Affine3d &own) {
+        if constexpr (dr::is_jit_v<Value>) {
+            static_assert(std::is_same_v<Value, ValueT<Float>>);
+            return jit;
+        } else
+            return own;
+    }
+    /// 1 / (scale ell): unit-space normals and their derivatives -> world
+    Float inv_scale_world() const {
+        if constexpr (dr::is_jit_v<Float>)
+            return m_inv_scale_jit;
+        else
+            return Float(1.0 / (m_mirror.scale * m_mirror.ell));
+    }
+
+    /// Copies the mirror's pose-dependent maps into m_w2u_jit, m_u2w_jit and
+    /// m_inv_scale_jit (JIT variants); called wherever they change.
+    void set_pose_jit() {
+        if constexpr (dr::is_jit_v<Float>) {
+            m_w2u_jit = raycga::opaque_affine<ValueT<Float>>(m_mirror.world_to_unit);
+            m_u2w_jit = raycga::opaque_affine<ValueT<Float>>(m_mirror.unit_to_world);
+            m_inv_scale_jit = dr::opaque<Float>(1.0 / (m_mirror.scale * m_mirror.ell));
+        }
+    }
+
     raycga::ConicMirror m_mirror;
+    /// The mirror's world_to_unit, unit_to_world and 1 / (scale ell) for the
+    /// traced code of a JIT variant, as opaque variables (raycga::opaque_affine)
+    /// in the precision of ValueT: so that a new pose (to_world) reuses the
+    /// kernels compute_surface_interaction (and a traced
+    /// ray_intersect_preliminary) went into instead of compiling new ones with
+    /// the new entries as literals.  Unused in scalar variants.
+    raycga::Affine<ValueT<Float>> m_w2u_jit{}, m_u2w_jit{};
+    Float m_inv_scale_jit;
     /// to_world as last accepted (put back on a refused change)
     ScalarTransform4f m_to_world_committed;
     bool m_flip_normals;
