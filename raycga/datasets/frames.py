@@ -105,6 +105,17 @@ def _to_world(M) -> "mi.ScalarTransform4f":
     return mi.ScalarTransform4f(np.asarray(M, dtype=np.float64).tolist())
 
 
+def _at_identity(rig: RigVariant, spp: int) -> tuple[dict, np.ndarray, dict]:
+    """The rig's sensor dict, its size ``diag(scale, scale, scale, 1)`` and
+    the exact sensor at the identity pose (``to_world`` the size: the rig's
+    frame, world units).  The sampler (stratified) is made for a square count,
+    which Mitsuba takes without a warning; render_image renders the frame's
+    spp exactly, in passes it takes."""
+    sensor = rig.sensor(spp=max(1, math.isqrt(int(spp))) ** 2)
+    size = np.diag([rig.scale, rig.scale, rig.scale, 1.0])
+    return sensor, size, dict(sensor, to_world=_to_world(size))
+
+
 def _set(params, key, M) -> None:
     params[key] = type(params[key])(np.asarray(M, dtype=np.float64).tolist())
 
@@ -123,11 +134,7 @@ class Posed:
 
     def __init__(self, content, rig: RigVariant, integrator, spp: int, groundtruth: bool):
         self.rig = rig
-        # the sampler (stratified) is made for a square count, which Mitsuba takes without a
-        # warning; render_image renders the frame's spp exactly, in passes it takes
-        self.sensor = rig.sensor(spp=max(1, math.isqrt(int(spp))) ** 2)
-        self.size = np.diag([rig.scale, rig.scale, rig.scale, 1.0])
-        exact = dict(self.sensor, to_world=_to_world(self.size))
+        self.sensor, self.size, exact = _at_identity(rig, spp)
         if rig.path == "exact":
             self.scene = compose(content, integrator, {"sensor": exact})
             self.gt_scene = self.scene
@@ -244,8 +251,7 @@ def write_rig_rays(rig: RigVariant, variant: str, path: str | os.PathLike) -> st
     scale, scale, 1)``: the rig's frame, world units), atomically, unless the
     file holds those bytes already; returns its SHA-256."""
     R.set_variant(variant)
-    sensor = rig.sensor(spp=1)
-    exact = dict(sensor, to_world=_to_world(np.diag([rig.scale, rig.scale, rig.scale, 1.0])))
+    _, _, exact = _at_identity(rig, 1)
     try:
         scene = mi.load_dict({"type": "scene", "sensor": exact})
     except Exception as e:                 # Mitsuba's plain exceptions
@@ -397,9 +403,7 @@ def rig_description(rig: RigVariant, variant: str, spp: int) -> tuple[dict, dict
     texts of its camera files in the rig's frame, by suffix (central rigs;
     ``{}`` for the others), computed at the identity pose in ``variant``."""
     R.set_variant(variant)
-    sensor = rig.sensor(spp=max(1, math.isqrt(int(spp))) ** 2)
-    size = np.diag([rig.scale, rig.scale, rig.scale, 1.0])
-    exact = dict(sensor, to_world=_to_world(size))
+    sensor, _, exact = _at_identity(rig, spp)
     try:
         if rig.path == "exact":
             parts = {"sensor": exact}
